@@ -1,0 +1,75 @@
+"""The ``apsam`` command line: one console script with subcommands.
+
+Each subcommand lives beside the code it drives and exposes ``register(subparsers)``, which
+adds its parser and sets ``func`` to a function ``run(args) -> int``:
+
+* ``assess``                 -> :mod:`apsam.cli_assess`
+* ``simulate``, ``linearize`` -> :mod:`emt.cli`
+* ``sweep``                  -> :mod:`sweep.cli`
+
+Errors in what the user gave (:class:`apsam.errors.InputError`, bad options) print one line
+on stderr and exit with status 2; never a traceback. Exit status 0 means the command did its
+job, whatever the verdict of an assessment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .errors import InputError
+
+#: Modules providing subcommands, in the order ``apsam --help`` lists them.
+SUBCOMMAND_MODULES = (
+    "apsam.cli_assess",
+    "emt.cli",
+    "sweep.cli",
+    "apsam.cli_validate",
+    "apsam.cli_reproduce",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message (exit 2) instead of usage + message."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="apsam",
+        description="Small-signal stability of grid-tied DFIGs as grey boxes: EMT model, "
+        "virtual frequency sweep and the argument-principle stability assessment (APSAM).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"apsam {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"apsam {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

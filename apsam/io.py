@@ -1,0 +1,328 @@
+"""Reading and writing frequency responses: CSV, NPZ and MATLAB ``.mat`` (design.md item 7).
+
+CSV is the exchange format::
+
+    # f1_hz = 50
+    # kind = admittance
+    freq_hz,y11_re,y11_im,y12_re,y12_im,y21_re,y21_im,y22_re,y22_im
+    -1000,...
+
+(``z11_re, ...`` for impedances). Comment lines ``# key = value`` before the header carry the
+metadata. Loading never executes anything from a file: NPZ is read with
+``allow_pickle=False`` and no pickles are used anywhere.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .response import KINDS, FrequencyResponse
+
+_ENTRIES = ("11", "12", "21", "22")
+_PREFIX = {"admittance": "y", "impedance": "z"}
+
+
+def csv_columns(kind: str) -> list[str]:
+    """The CSV header for ``kind`` ("admittance" -> ``y11_re, ...``)."""
+    p = _PREFIX[kind]
+    return ["freq_hz"] + [f"{p}{e}_{part}" for e in _ENTRIES for part in ("re", "im")]
+
+
+def _meta_value(text: str):
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def _meta_text(value) -> str:
+    return value if isinstance(value, str) else json.dumps(value)
+
+
+def _check_kind(kind: str, where: str) -> str:
+    if kind not in KINDS:
+        raise InputError(f"{where}: kind must be 'admittance' or 'impedance', got {kind!r}")
+    return kind
+
+
+def _f1_from(meta: dict, f1_hz: float | None, where: str) -> float:
+    if f1_hz is not None:
+        return float(f1_hz)
+    if "f1_hz" not in meta:
+        raise InputError(f"{where}: no fundamental frequency (add '# f1_hz = 50' or pass --f1)")
+    try:
+        return float(meta.pop("f1_hz"))
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: f1_hz is not a number") from None
+
+
+def read_csv(path, *, f1_hz: float | None = None) -> FrequencyResponse:
+    """Read a response from our CSV format.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    f1_hz : float, optional
+        Fundamental frequency in Hz; overrides a ``# f1_hz`` line. One of the two must exist.
+
+    Raises
+    ------
+    InputError
+        Naming the file, line and column of the first problem.
+    """
+    path = Path(path)
+    where = str(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{where}: not a text (UTF-8) CSV file") from None
+    meta: dict = {}
+    header = None
+    rows: list[tuple[int, list[str]]] = []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("#"):
+            if header is None and "=" in line:
+                key, _, value = line[1:].partition("=")
+                meta[key.strip()] = _meta_value(value.strip())
+            continue
+        cells = [c.strip() for c in line.split(",")]
+        if header is None:
+            header = (lineno, cells)
+        else:
+            rows.append((lineno, cells))
+    if header is None:
+        raise InputError(f"{where}: no header line (expected 'freq_hz,y11_re,...')")
+    hline, names = header
+    lowered = [n.lower() for n in names]
+    if "y11_re" in lowered:
+        kind = "admittance"
+    elif "z11_re" in lowered:
+        kind = "impedance"
+    else:
+        raise InputError(f"{where}, line {hline}: missing column 'y11_re' (or 'z11_re')")
+    if "kind" in meta:
+        declared = _check_kind(str(meta.pop("kind")), where)
+        if declared != kind:
+            raise InputError(f"{where}: '# kind = {declared}' contradicts the {kind} columns")
+    wanted = csv_columns(kind)
+    index = {}
+    for col in wanted:
+        if col not in lowered:
+            raise InputError(f"{where}, line {hline}: missing column '{col}'")
+        index[col] = lowered.index(col)
+    if not rows:
+        raise InputError(f"{where}: no data rows")
+    values = np.empty((len(rows), len(wanted)))
+    for r, (lineno, cells) in enumerate(rows):
+        if len(cells) != len(names):
+            raise InputError(
+                f"{where}, line {lineno}: {len(cells)} cells, the header has {len(names)}"
+            )
+        for c, col in enumerate(wanted):
+            cell = cells[index[col]]
+            try:
+                v = float(cell)
+            except ValueError:
+                raise InputError(
+                    f"{where}, line {lineno}, column {col}: {cell!r} is not a number"
+                ) from None
+            if not np.isfinite(v):
+                raise InputError(f"{where}, line {lineno}, column {col}: value is {cell}")
+            values[r, c] = v
+    f1 = _f1_from(meta, f1_hz, where)
+    matrix = (values[:, 1::2] + 1j * values[:, 2::2]).reshape(-1, 2, 2)
+    freq = values[:, 0]
+    dup = _first_duplicate(freq)
+    if dup is not None:
+        raise InputError(f"{where}: duplicate frequency {dup:g} Hz")
+    meta.setdefault("source_file", str(path))
+    return FrequencyResponse(freq, matrix, f1_hz=f1, kind=kind, meta=meta)
+
+
+def _first_duplicate(freq: np.ndarray):
+    s = np.sort(freq)
+    d = np.flatnonzero(np.diff(s) == 0)
+    return float(s[d[0]]) if d.size else None
+
+
+def _refuse_overwrite(path: Path, overwrite: bool):
+    if path.exists() and not overwrite:
+        raise InputError(f"{path}: file exists (refusing to overwrite it)")
+
+
+def write_csv(response: FrequencyResponse, path, *, overwrite: bool = False) -> Path:
+    """Write ``response`` as CSV, metadata as ``# key = value`` lines.
+
+    Values are written with 17 significant digits, so a read returns the same numbers.
+    """
+    path = Path(path)
+    _refuse_overwrite(path, overwrite)
+    lines = [f"# f1_hz = {response.f1_hz!r}", f"# kind = {response.kind}"]
+    for key, value in response.meta.items():
+        if key in ("f1_hz", "kind"):
+            continue
+        text = _meta_text(value).replace("\n", " ")
+        lines.append(f"# {key} = {text}")
+    lines.append(",".join(csv_columns(response.kind)))
+    m = response.matrix.reshape(-1, 4)
+    body = np.empty((len(response), 9))
+    body[:, 0] = response.freq_hz
+    body[:, 1::2] = m.real
+    body[:, 2::2] = m.imag
+    for row in body:
+        lines.append(",".join(repr(float(v)) for v in row))
+    _atomic_write_text(path, "\n".join(lines) + "\n")
+    return path
+
+
+def _atomic_write_text(path: Path, text: str):
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def write_npz(response: FrequencyResponse, path, *, overwrite: bool = False) -> Path:
+    """Write ``freq_hz``, ``matrix``, ``f1_hz``, ``kind`` and ``meta`` (a JSON string)."""
+    path = Path(path)
+    _refuse_overwrite(path, overwrite)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez(
+        tmp,
+        freq_hz=response.freq_hz,
+        matrix=response.matrix,
+        f1_hz=np.float64(response.f1_hz),
+        kind=np.str_(response.kind),
+        meta=np.str_(json.dumps(dict(response.meta))),
+    )
+    os.replace(tmp, path)
+    return path
+
+
+def _scalar(arrays, name, where):
+    if name not in arrays:
+        raise InputError(f"{where}: missing array '{name}'")
+    a = np.asarray(arrays[name]).squeeze()
+    if a.ndim != 0 and a.size != 1:
+        raise InputError(f"{where}: '{name}' must be a scalar")
+    return a.reshape(()).item() if a.ndim == 0 else a.reshape(-1)[0].item()
+
+
+def _from_arrays(arrays, where: str, f1_hz: float | None) -> FrequencyResponse:
+    for name in ("freq_hz", "matrix"):
+        if name not in arrays:
+            raise InputError(f"{where}: missing array '{name}'")
+    freq = np.asarray(arrays["freq_hz"], dtype=float).reshape(-1)
+    matrix = np.asarray(arrays["matrix"])
+    if matrix.ndim == 2 and matrix.shape == (freq.size * 2, 2):
+        matrix = matrix.reshape(-1, 2, 2)
+    if not np.issubdtype(matrix.dtype, np.number):
+        raise InputError(f"{where}: 'matrix' is not numeric")
+    meta = {}
+    if "meta" in arrays:
+        try:
+            meta = json.loads(str(_scalar(arrays, "meta", where)))
+        except ValueError:
+            raise InputError(f"{where}: 'meta' is not a JSON string") from None
+    kind = _check_kind(str(_scalar(arrays, "kind", where)), where) if "kind" in arrays else None
+    if kind is None:
+        raise InputError(f"{where}: missing 'kind' (admittance or impedance)")
+    if f1_hz is None and "f1_hz" in arrays:
+        f1_hz = float(_scalar(arrays, "f1_hz", where))
+    if f1_hz is None:
+        raise InputError(f"{where}: no fundamental frequency 'f1_hz' (pass --f1)")
+    dup = _first_duplicate(freq)
+    if dup is not None:
+        raise InputError(f"{where}: duplicate frequency {dup:g} Hz")
+    meta.setdefault("source_file", where)
+    try:
+        return FrequencyResponse(freq, matrix, f1_hz=f1_hz, kind=kind, meta=meta)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
+def read_npz(path, *, f1_hz: float | None = None) -> FrequencyResponse:
+    """Read an NPZ written by :func:`write_npz` (or any with the same names); no pickles."""
+    where = str(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file") from None
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{where}: not a readable NPZ file without pickles ({exc})") from None
+    return _from_arrays(arrays, where, f1_hz)
+
+
+def write_mat(response: FrequencyResponse, path, *, overwrite: bool = False) -> Path:
+    """Write a MATLAB ``.mat`` file with the NPZ names."""
+    from scipy.io import savemat
+
+    path = Path(path)
+    _refuse_overwrite(path, overwrite)
+    savemat(
+        path,
+        {
+            "freq_hz": response.freq_hz.reshape(-1, 1),
+            "matrix": response.matrix,
+            "f1_hz": float(response.f1_hz),
+            "kind": response.kind,
+            "meta": json.dumps(dict(response.meta)),
+        },
+    )
+    return path
+
+
+def read_mat(path, *, f1_hz: float | None = None) -> FrequencyResponse:
+    """Read a MATLAB ``.mat`` file with the NPZ names (``freq_hz``, ``matrix``, ...)."""
+    from scipy.io import loadmat
+
+    where = str(path)
+    try:
+        data = loadmat(path)
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file") from None
+    except Exception as exc:  # scipy raises several types for a bad file
+        raise InputError(f"{where}: not a readable .mat file ({exc})") from None
+    arrays = {k: v for k, v in data.items() if not k.startswith("__")}
+    if "matrix" in arrays:
+        m = np.asarray(arrays["matrix"])
+        if m.ndim == 2 and m.shape == (2, 2):
+            m = m.reshape(1, 2, 2)
+        arrays["matrix"] = m
+    return _from_arrays(arrays, where, f1_hz)
+
+
+def read_response(path, *, f1_hz: float | None = None) -> FrequencyResponse:
+    """Read a response from CSV, NPZ or MAT, chosen by the file's extension."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if ext == ".csv":
+        return read_csv(path, f1_hz=f1_hz)
+    if ext == ".npz":
+        return read_npz(path, f1_hz=f1_hz)
+    if ext == ".mat":
+        return read_mat(path, f1_hz=f1_hz)
+    raise InputError(f"{path}: unknown extension '{ext}' (use .csv, .npz or .mat)")
+
+
+def write_response(response: FrequencyResponse, path, *, overwrite: bool = False) -> Path:
+    """Write ``response`` to CSV, NPZ or MAT, chosen by the file's extension."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    writers = {".csv": write_csv, ".npz": write_npz, ".mat": write_mat}
+    if ext not in writers:
+        raise InputError(f"{path}: unknown extension '{ext}' (use .csv, .npz or .mat)")
+    return writers[ext](response, path, overwrite=overwrite)
