@@ -69,6 +69,15 @@ class SeriesRLC:
         """The MSD impedance matrix at ``freq_hz`` (Hz), shape ``(n, 2, 2)``, ohms."""
         return series_rlc_msd(freq_hz, f1_hz, self.r_ohm, self.l_h, self.c_f)
 
+    def impedance_at(self, s: np.ndarray, f1_hz: float) -> np.ndarray:
+        """The MSD impedance at complex stationary-frame ``s`` (rad/s), ``(n, 2, 2)``."""
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        out = np.zeros((s.size, 2, 2), dtype=complex)
+        out[:, 0, 0] = series_rlc_impedance(s, self.r_ohm, self.l_h, self.c_f)
+        out[:, 1, 1] = series_rlc_impedance(s - 4j * np.pi * f1_hz, self.r_ohm, self.l_h,
+                                            self.c_f)
+        return out
+
     def response(self, freq_hz: np.ndarray, f1_hz: float) -> FrequencyResponse:
         """The impedance as a :class:`FrequencyResponse` (must avoid the axis poles)."""
         return FrequencyResponse(freq_hz, self.impedance(freq_hz, f1_hz), f1_hz=f1_hz,

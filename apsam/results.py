@@ -184,6 +184,6 @@ class Assessment:
             "gnc": None if self.gnc is None else self.gnc.to_json(),
             "unresolved_intervals": [u.to_json() for u in self.unresolved],
             "form": self.form,
-            "n_points": int(len(self.freq_hz)),
+            "n_points": len(self.freq_hz),
             **self.extra,
         }
