@@ -107,9 +107,12 @@ class MeasuredGrid:
 
     def impedance(self, freq_hz: np.ndarray, f1_hz: float) -> np.ndarray:
         f = np.asarray(freq_hz, dtype=float)
-        idx = np.searchsorted(self.data.freq_hz, f)
-        idx = np.clip(idx, 0, len(self.data) - 1)
-        ok = np.abs(self.data.freq_hz[idx] - f) <= 1e-9
+        fg = self.data.freq_hz
+        # nearest sample on either side (a request a hair above a sample must find it too)
+        hi = np.clip(np.searchsorted(fg, f), 0, len(fg) - 1)
+        lo = np.clip(hi - 1, 0, len(fg) - 1)
+        idx = np.where(np.abs(fg[lo] - f) < np.abs(fg[hi] - f), lo, hi)
+        ok = np.abs(fg[idx] - f) <= 1e-9
         if not ok.all():
             missing = f[~ok][0]
             raise InputError(f"grid data has no sample at {missing:g} Hz (the device data does)")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,25 @@ def _meta_value(text: str):
 
 
 def _meta_text(value) -> str:
-    return value if isinstance(value, str) else json.dumps(value)
+    """One-line text of a metadata value that :func:`_meta_value` reads back unchanged.
+
+    A plain string is written as it is, unless reading it back would change it (it parses as
+    JSON, e.g. "50" or "true"; it has surrounding blanks or line breaks): then, like every
+    other value, it is written as JSON.
+    """
+    # splitlines() (used by the reader) also breaks at \f, \v, \x1c-\x1e, \x85, \u2028, ...;
+    # JSON escapes all of them (ensure_ascii)
+    if (isinstance(value, str) and value == value.strip() and len(value.splitlines()) <= 1
+            and _meta_value(value) == value):
+        return value
+    return json.dumps(value)
+
+
+def _check_meta_key(key, where: str) -> str:
+    text = str(key)
+    if not text or text != text.strip() or "=" in text or len(text.splitlines()) > 1:
+        raise InputError(f"{where}: metadata key {text!r} cannot be written as '# key = value'")
+    return text
 
 
 def _check_kind(kind: str, where: str) -> str:
@@ -141,13 +160,23 @@ def read_csv(path, *, f1_hz: float | None = None) -> FrequencyResponse:
                 raise InputError(f"{where}, line {lineno}, column {col}: value is {cell}")
             values[r, c] = v
     f1 = _f1_from(meta, f1_hz, where)
-    matrix = (values[:, 1::2] + 1j * values[:, 2::2]).reshape(-1, 2, 2)
+    # assign the parts (not re + 1j * im, which turns an imaginary -0.0 into +0.0)
+    matrix = np.empty((len(rows), 4), dtype=complex)
+    matrix.real = values[:, 1::2]
+    matrix.imag = values[:, 2::2]
+    matrix = matrix.reshape(-1, 2, 2)
     freq = values[:, 0]
-    dup = _first_duplicate(freq)
-    if dup is not None:
-        raise InputError(f"{where}: duplicate frequency {dup:g} Hz")
+    order = np.argsort(freq, kind="stable")
+    same = np.flatnonzero(np.diff(freq[order]) == 0)
+    if same.size:
+        first, second = sorted((rows[order[same[0]]][0], rows[order[same[0] + 1]][0]))
+        raise InputError(f"{where}, lines {first} and {second}: duplicate frequency "
+                         f"{freq[order[same[0]]]:g} Hz")
     meta.setdefault("source_file", str(path))
-    return FrequencyResponse(freq, matrix, f1_hz=f1, kind=kind, meta=meta)
+    try:
+        return FrequencyResponse(freq, matrix, f1_hz=f1, kind=kind, meta=meta)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
 
 
 def _first_duplicate(freq: np.ndarray):
@@ -172,8 +201,7 @@ def write_csv(response: FrequencyResponse, path, *, overwrite: bool = False) -> 
     for key, value in response.meta.items():
         if key in ("f1_hz", "kind"):
             continue
-        text = _meta_text(value).replace("\n", " ")
-        lines.append(f"# {key} = {text}")
+        lines.append(f"# {_check_meta_key(key, str(path))} = {_meta_text(value)}")
     lines.append(",".join(csv_columns(response.kind)))
     m = response.matrix.reshape(-1, 4)
     body = np.empty((len(response), 9))
@@ -255,11 +283,19 @@ def read_npz(path, *, f1_hz: float | None = None) -> FrequencyResponse:
     """Read an NPZ written by :func:`write_npz` (or any with the same names); no pickles."""
     where = str(path)
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
+        data = np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise InputError(f"{where}: no such file") from None
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise InputError(f"{where}: not a readable NPZ file without pickles ({exc})") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        # a bare .npy array saved under an .npz name
+        raise InputError(f"{where}: not an NPZ archive (a single array, no named arrays)")
+    try:
+        with data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        # object (pickled) members are refused here, by allow_pickle=False, unexecuted
         raise InputError(f"{where}: not a readable NPZ file without pickles ({exc})") from None
     return _from_arrays(arrays, where, f1_hz)
 
@@ -288,8 +324,10 @@ def read_mat(path, *, f1_hz: float | None = None) -> FrequencyResponse:
     from scipy.io import loadmat
 
     where = str(path)
+    if not Path(path).is_file():
+        raise InputError(f"{where}: no such file")
     try:
-        data = loadmat(path)
+        data = loadmat(path, appendmat=False)
     except FileNotFoundError:
         raise InputError(f"{where}: no such file") from None
     except Exception as exc:  # scipy raises several types for a bad file
