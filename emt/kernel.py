@@ -1,0 +1,217 @@
+"""Fixed-step integrators of the model (numba, plain arrays, preallocated outputs).
+
+Method: classical 4th-order Runge-Kutta (global error O(dt^4)). The default step of 20 us
+(``solver.dt_s``) is justified by the spectrum of the linearised closed loop: the fastest
+eigenvalues have |lambda| ~ 610 1/s (paper-sim) and ~ 800 1/s (paper-hil), so
+|lambda dt| <= 0.016 at 20 us and <= 0.04 at the 50 us limit, far inside RK4's stability
+region (|lambda dt| < 2.78) and in its accurate range: ``benchmarks/bench_emt.py`` measures
+a state error of ~1e-12 pu after 0.2 s of a perturbed run at 20 us against a DOP853
+reference. Eliminating the terminal voltage algebraically (no artificial node capacitor)
+is what keeps the model non-stiff. Output waveforms (abc) are rebuilt from the dq states,
+so the 50 Hz carrier does not constrain the step.
+
+Numba's cache checks only the timestamp of the file defining a kernel, not of the functions
+it inlines from :mod:`emt.model`; :func:`_drop_stale_cache` therefore removes the cached
+kernels when the sources of either module change (a hash kept beside the cache).
+
+Events: a table ``(m, 3)`` of ``[t_s, parameter_index, new_value]`` sorted by time; an event
+is applied before the first step starting at or after ``t_s - dt/2``. Tones: ``(n, 3)`` table
+``[f_hz, re_V, im_V]`` (see :mod:`emt.model`).
+
+Divergence: after every step each state is checked for NaN/Inf and against ``bounds`` (the
+absolute value); the run stops and ``status`` = ``[steps_done, state_index, t_stop]``
+(``state_index = -1`` when the run completed).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from .model import N_AUX, N_STATES, rhs_device, rhs_grid
+
+
+def _drop_stale_cache():
+    """Delete cached kernels compiled from other sources of emt/model.py or this file."""
+    here = Path(__file__).resolve().parent
+    try:
+        digest = hashlib.sha1((here / "model.py").read_bytes()
+                              + (here / "kernel.py").read_bytes()).hexdigest()
+        cache = here / "__pycache__"
+        stamp = cache / "emt_kernel_sources.sha1"
+        if stamp.is_file() and stamp.read_text() == digest:
+            return
+        cache.mkdir(exist_ok=True)
+        for pattern in ("kernel.*.nbi", "kernel.*.nbc", "model.*.nbi", "model.*.nbc"):
+            for f in cache.glob(pattern):
+                f.unlink(missing_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # read-only install: numba then caches elsewhere or not at all
+        pass
+
+
+_drop_stale_cache()
+
+
+@njit(cache=True)
+def _check(x, bounds):
+    for i in range(x.shape[0]):
+        v = x[i]
+        if not (abs(v) <= bounds[i]):  # also true for NaN
+            return i
+    return -1
+
+
+@njit(cache=True)
+def _apply_events(t, dt, events, k_ev, p):
+    while k_ev < events.shape[0] and events[k_ev, 0] <= t + 0.5 * dt:
+        p[int(events[k_ev, 1])] = events[k_ev, 2]
+        k_ev += 1
+    return k_ev
+
+
+@njit(cache=True)
+def run_grid(x0, p0, events, tones, t0, dt, n_steps, decimate, bounds,
+             out_t, out_x, out_aux, status):
+    """Integrate the grid-connected rig with RK4 (see the module docstring).
+
+    Parameters
+    ----------
+    x0 : ndarray (N_STATES,)
+        Initial state.
+    p0 : ndarray (N_PARAMS,)
+        Packed parameters (copied; events change the copy).
+    events, tones : ndarray (m, 3), (n, 3)
+        Parameter steps and source tones.
+    t0, dt : float
+        Start time and step, s.
+    n_steps, decimate : int
+        Number of steps; keep every ``decimate``-th state.
+    bounds : ndarray (N_STATES,)
+        Divergence bounds (absolute, SI).
+    out_t, out_x, out_aux : ndarray (n_out,), (n_out, N_STATES), (n_out, N_AUX)
+        Outputs, ``n_out = n_steps // decimate + 1``.
+    status : ndarray (3,)
+        Output: steps done, index of the diverged state (-1: none), stop time.
+
+    Returns
+    -------
+    int
+        Number of output rows written.
+    """
+    n = x0.shape[0]
+    p = p0.copy()
+    x = x0.copy()
+    xs = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    aux = np.empty(out_aux.shape[1])
+    k_ev = _apply_events(t0, dt, events, 0, p)
+    rhs_grid(t0, x, p, tones, k1, aux)
+    out_t[0] = t0
+    out_x[0, :] = x
+    out_aux[0, :] = aux
+    row = 1
+    status[0] = 0.0
+    status[1] = -1.0
+    status[2] = t0
+    h2 = 0.5 * dt
+    for k in range(n_steps):
+        t = t0 + k * dt
+        k_ev = _apply_events(t, dt, events, k_ev, p)
+        rhs_grid(t, x, p, tones, k1, aux)
+        for i in range(n):
+            xs[i] = x[i] + h2 * k1[i]
+        rhs_grid(t + h2, xs, p, tones, k2, aux)
+        for i in range(n):
+            xs[i] = x[i] + h2 * k2[i]
+        rhs_grid(t + h2, xs, p, tones, k3, aux)
+        for i in range(n):
+            xs[i] = x[i] + dt * k3[i]
+        rhs_grid(t + dt, xs, p, tones, k4, aux)
+        for i in range(n):
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        bad = _check(x, bounds)
+        tn = t0 + (k + 1) * dt
+        if bad >= 0 or (k + 1) % decimate == 0:
+            rhs_grid(tn, x, p, tones, k1, aux)
+            out_t[row] = tn
+            out_x[row, :] = x
+            out_aux[row, :] = aux
+            row += 1
+        if bad >= 0:
+            status[0] = k + 1
+            status[1] = bad
+            status[2] = tn
+            return row
+    status[0] = n_steps
+    status[2] = t0 + n_steps * dt
+    return row
+
+
+@njit(cache=True)
+def run_device(x0, p0, events, tones, t0, dt, n_steps, decimate, bounds,
+               out_t, out_x, out_aux, status):
+    """Integrate the device rig (DFIG against an ideal source); as :func:`run_grid`."""
+    n = x0.shape[0]
+    p = p0.copy()
+    x = x0.copy()
+    xs = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    aux = np.empty(out_aux.shape[1])
+    k_ev = _apply_events(t0, dt, events, 0, p)
+    rhs_device(t0, x, p, tones, k1, aux)
+    out_t[0] = t0
+    out_x[0, :] = x
+    out_aux[0, :] = aux
+    row = 1
+    status[0] = 0.0
+    status[1] = -1.0
+    status[2] = t0
+    h2 = 0.5 * dt
+    for k in range(n_steps):
+        t = t0 + k * dt
+        k_ev = _apply_events(t, dt, events, k_ev, p)
+        rhs_device(t, x, p, tones, k1, aux)
+        for i in range(n):
+            xs[i] = x[i] + h2 * k1[i]
+        rhs_device(t + h2, xs, p, tones, k2, aux)
+        for i in range(n):
+            xs[i] = x[i] + h2 * k2[i]
+        rhs_device(t + h2, xs, p, tones, k3, aux)
+        for i in range(n):
+            xs[i] = x[i] + dt * k3[i]
+        rhs_device(t + dt, xs, p, tones, k4, aux)
+        for i in range(n):
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        bad = _check(x, bounds)
+        tn = t0 + (k + 1) * dt
+        if bad >= 0 or (k + 1) % decimate == 0:
+            rhs_device(tn, x, p, tones, k1, aux)
+            out_t[row] = tn
+            out_x[row, :] = x
+            out_aux[row, :] = aux
+            row += 1
+        if bad >= 0:
+            status[0] = k + 1
+            status[1] = bad
+            status[2] = tn
+            return row
+    status[0] = n_steps
+    status[2] = t0 + n_steps * dt
+    return row
+
+
+def allocate(n_steps: int, decimate: int):
+    """Output arrays for a run: ``(out_t, out_x, out_aux, status)``."""
+    n_out = n_steps // decimate + 2
+    return (np.zeros(n_out), np.zeros((n_out, N_STATES)), np.zeros((n_out, N_AUX)),
+            np.zeros(3))
