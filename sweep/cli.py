@@ -1,0 +1,145 @@
+"""``apsam sweep``: the virtual frequency sweep from the command line.
+
+``apsam sweep --scenario NAME|FILE [--set k=v]... [--plan seed | --df HZ [--fmin HZ --fmax
+HZ] | --freqs SPEC] [--amplitude PU] [--workers N] [--executor local|dask] [--scheduler
+ADDRESS] [--resume] [--noise REL --seed N] [--quiet] --out FILE``
+
+Extra options (not part of the contract): ``--settle S``, ``--force`` (overwrite
+``--out``), ``--no-mirror``, ``--no-multitone``, ``--no-adaptive-step``, ``--json``.
+
+Finished runs go to ``OUT.partial.jsonl`` as they complete; the partial file is removed
+once ``OUT`` is written with every frequency, and kept when some failed (so ``--resume``
+retries them). Exit status: 0 done, 1 some frequencies failed (listed on stderr and in the
+output's metadata), 2 bad input, 130 interrupted (the partial file stays valid).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+from pathlib import Path
+
+from apsam.errors import InputError
+from apsam.io import write_response
+
+from .checkpoint import partial_path
+from .core import run_sweep
+from .plan import explicit_plan, seed_plan, to_fraction, uniform_plan
+
+
+def register(subparsers) -> None:
+    """Add the ``sweep`` subcommand."""
+    p = subparsers.add_parser(
+        "sweep", help="measure Y_DFIG(jw) by a virtual frequency sweep",
+        description="Virtual frequency sweep of the DFIG alone against an ideal source at "
+        "its grid-connected operating point: two injections per frequency, "
+        "Y = [I1 I2][U1 U2]^-1 (seed eq. TF_obtain), written as CSV/NPZ.")
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                   help="built-in scenario (paper-sim, paper-hil) or a TOML file")
+    p.add_argument("--set", action="append", default=[], metavar="k=v", dest="overrides",
+                   help="override a scenario parameter, group.field=value (repeatable)")
+    plan = p.add_mutually_exclusive_group()
+    plan.add_argument("--plan", choices=("seed",), help="the seed's plan over (-1000, 1000) "
+                      "Hz: 1 Hz in (0, 100), 5 Hz to +-200, 10 Hz beyond (default)")
+    plan.add_argument("--df", metavar="HZ", help="uniform plan with this spacing")
+    plan.add_argument("--freqs", metavar="SPEC", help="explicit frequencies: '5,55.5,-300' "
+                      "or 'start:stop:step' (a spec starting with '-' needs --freqs=SPEC)")
+    p.add_argument("--fmin", metavar="HZ", default=None, help="uniform plan start "
+                   "(default -1000)")
+    p.add_argument("--fmax", metavar="HZ", default=None, help="uniform plan end "
+                   "(default 1000)")
+    p.add_argument("--amplitude", type=float, default=0.01, metavar="PU",
+                   help="tone amplitude, pu of rated voltage (default 0.01)")
+    p.add_argument("--settle", type=float, default=None, metavar="S",
+                   help="settling time before the FFT window, s (default: the device's)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local processes (default: all cores)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted sweep from OUT.partial.jsonl")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    p.add_argument("--noise", type=float, default=0.0, metavar="REL",
+                   help="relative measurement noise added to the spectra (default 0)")
+    p.add_argument("--seed", type=int, default=None, metavar="N", help="seed of the noise")
+    p.add_argument("--no-mirror", action="store_true", help="measure fp and 2f1-fp apart")
+    p.add_argument("--no-multitone", action="store_true", help="one fp per run")
+    p.add_argument("--no-adaptive-step", action="store_true",
+                   help="the device's default step and the plan's window in every run")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.add_argument("--out", required=True, metavar="FILE", help="output .csv or .npz")
+    p.set_defaults(func=run)
+
+
+def _plan_from(args, f1_hz: float):
+    f1 = to_fraction(repr(float(f1_hz)))
+    if (args.fmin is not None or args.fmax is not None) and args.df is None:
+        raise InputError("--fmin/--fmax need --df")
+    if args.df is not None:
+        return uniform_plan(args.df, args.fmin if args.fmin is not None else "-1000",
+                            args.fmax if args.fmax is not None else "1000", f1)
+    if args.freqs is not None:
+        return explicit_plan(args.freqs, f1)
+    return seed_plan(f1)
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    if out.suffix.lower() not in (".csv", ".npz"):
+        raise InputError(f"--out {out}: use a .csv or .npz file")
+    if not out.parent.exists():
+        raise InputError(f"--out {out}: directory {out.parent} does not exist")
+    if args.noise and args.seed is None:
+        raise InputError("--noise needs --seed N (the noise is seeded)")
+    if args.noise < 0:
+        raise InputError(f"--noise must be >= 0, got {args.noise}")
+    part = partial_path(out)
+    if args.resume and out.exists() and not part.exists() and not args.force:
+        raise InputError(f"--resume: {out} is complete (no checkpoint {part} left); use "
+                         "--force to sweep again")
+    if out.exists() and not (args.force or (args.resume and part.exists())):
+        raise InputError(f"--out {out}: file exists (use --resume to continue its sweep or "
+                         "--force to overwrite it)")
+    if args.resume and not part.exists() and not args.force:
+        raise InputError(f"--resume: no checkpoint {part} to resume")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    if args.executor == "dask" and not args.scheduler:
+        raise InputError("--executor dask needs --scheduler ADDRESS")
+    if args.scheduler and args.executor != "dask":
+        raise InputError("--scheduler needs --executor dask")
+
+    from .rig import as_rig
+
+    rig = as_rig(args.scenario, tuple(args.overrides))
+    plan = _plan_from(args, rig.f1_hz)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        resp = run_sweep(rig, plan, amplitude=args.amplitude, settle_s=args.settle,
+                         workers=args.workers, executor=args.executor,
+                         scheduler=args.scheduler, noise=args.noise, seed=args.seed or 0,
+                         mirror=not args.no_mirror, multitone=not args.no_multitone,
+                         adaptive_step=not args.no_adaptive_step, checkpoint=part,
+                         resume=args.resume, quiet=args.quiet)
+    for w in caught:
+        print(f"apsam sweep: warning: {w.message}", file=sys.stderr)
+    meta = dict(resp.meta)
+    meta["scenario"] = str(args.scenario)
+    meta["overrides"] = list(args.overrides)
+    resp = resp.replace(meta=meta)
+    write_response(resp, out, overwrite=True)
+    failed = meta.get("failed", [])
+    for f in failed:
+        print(f"apsam sweep: failed at {f['freq_hz']} Hz: {'; '.join(f['errors'])}",
+              file=sys.stderr)
+    if not failed:
+        part.unlink(missing_ok=True)
+    if args.json:
+        print(json.dumps({"out": str(out), "n": len(resp), "failed": failed,
+                          "runs": meta["runs"]}))
+    elif not args.quiet:
+        print(f"apsam sweep: {len(resp)} frequencies -> {out} "
+              f"({meta['runs']['n_runs']} runs)", file=sys.stderr)
+    return 1 if failed else 0

@@ -1,0 +1,170 @@
+"""The virtual frequency sweep: plan -> runs -> spectra -> Y_DFIG(j w) (seed III-A).
+
+:func:`run_sweep` designs the runs (:mod:`sweep.injection`), executes them
+(:mod:`sweep.executor`), keeps every finished run in a checkpoint (:mod:`sweep.checkpoint`)
+and assembles the MSD admittance with seed eq. TF_obtain.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from collections.abc import Sequence
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+from apsam.errors import InputError
+from apsam.response import FrequencyResponse
+
+from . import checkpoint as ckpt
+from .executor import execute
+from .injection import InjectionDesign, add_noise, assemble, design_sweep
+from .plan import FrequencyPlan, explicit_plan, make_plan, seed_plan
+from .rig import Rig, as_rig
+
+
+def resolve_plan(plan, f1_hz: float) -> FrequencyPlan:
+    """A :class:`FrequencyPlan` from a plan, ``"seed"``, a ``--freqs`` spec string or a
+    sequence of frequencies (Hz), checked against the rig's f1."""
+    f1 = Fraction(repr(float(f1_hz)))
+    if isinstance(plan, FrequencyPlan):
+        if plan.f1_hz != f1:
+            raise InputError(f"plan is for f1 = {plan.f1_hz} Hz but the device runs at "
+                             f"{f1} Hz")
+        return plan
+    if isinstance(plan, str):
+        return seed_plan(f1) if plan == "seed" else explicit_plan(plan, f1)
+    return make_plan(list(plan), f1, "explicit")
+
+
+def _spectra_of(record: dict) -> tuple[dict, dict]:
+    bins = [Fraction(b) for b in record["bins_hz"]]
+    v = {b: complex(re, im) for b, (re, im) in zip(bins, record["v"], strict=True)}
+    i = {b: complex(re, im) for b, (re, im) in zip(bins, record["i"], strict=True)}
+    return v, i
+
+
+def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
+              settle_s: float | None = None, workers: int | None = None,
+              executor: str = "local", scheduler=None, noise: float = 0.0, seed: int = 0,
+              mirror: bool = True, multitone: bool = True, adaptive_step: bool = True,
+              max_tones: int = 96, points_per_cycle: float = 40.0,
+              overrides: Sequence[str] = (), checkpoint=None, resume: bool = False,
+              quiet: bool = True) -> FrequencyResponse:
+    """Measure the MSD admittance of a device by a virtual frequency sweep.
+
+    Parameters
+    ----------
+    scenario_or_runner : Rig, ToyDevice, emt Scenario, or scenario name / TOML path
+        The device under test (see :func:`sweep.rig.as_rig`).
+    plan : FrequencyPlan, "seed", str or sequence
+        The frequencies (see :func:`resolve_plan`).
+    amplitude : float
+        Tone amplitude, pu of rated voltage (default 0.01).
+    settle_s : float, optional
+        Settling time before the FFT window, s (default: the device's).
+    workers : int, optional
+        Local processes (default all cores; 1 = in this process).
+    executor : {"local", "dask"}
+    scheduler : str or distributed.Client, optional
+        Dask scheduler (``executor="dask"``).
+    noise : float
+        Relative measurement noise on the spectra (0: none), see
+        :func:`sweep.injection.add_noise`.
+    seed : int
+        Seed of the noise.
+    mirror, multitone, adaptive_step : bool
+        Run-saving tricks (:mod:`sweep.injection`).
+    max_tones : int
+        Most perturbation frequencies per multitone run.
+    points_per_cycle : float
+        Steps per period of a run's highest frequency (``adaptive_step``).
+    overrides : sequence of str
+        ``group.field=value`` for a scenario given by name.
+    checkpoint : path-like, optional
+        Checkpoint file (one JSON line per finished run); None keeps results in memory.
+    resume : bool
+        Continue from ``checkpoint`` without recomputing its finished runs.
+    quiet : bool
+        No progress bar.
+
+    Returns
+    -------
+    FrequencyResponse
+        MSD admittance (S) at the plan's frequencies whose runs succeeded; ``meta`` lists
+        the settings, the runs' steps and windows, and any failed frequencies.
+    """
+    rig: Rig = as_rig(scenario_or_runner, overrides)
+    fplan = resolve_plan(plan, rig.f1_hz)
+    design = InjectionDesign(amplitude_pu=float(amplitude),
+                             settle_s=float(rig.settle_s if settle_s is None else settle_s),
+                             mirror=mirror, multitone=multitone, adaptive_step=adaptive_step,
+                             max_tones=max_tones, points_per_cycle=points_per_cycle)
+    if not (np.isfinite(noise) and noise >= 0):
+        raise InputError(f"--noise must be >= 0, got {noise}")
+    sd = design_sweep(fplan, design, dt_s=rig.dt_s, dt_max_s=rig.dt_max_s)
+    settings = {"device": rig.meta, "plan": fplan.to_meta(),
+                "plan_freqs": [str(f) for f in fplan.freqs], "v_base_v": rig.v_base_v,
+                "runs": [r.key() for r in sd.runs]}
+    fp = ckpt.fingerprint(settings)
+
+    records: dict[int, dict] = {}
+    if resume and checkpoint is not None and Path(checkpoint).exists():
+        records = {k: r for k, r in ckpt.load(checkpoint, fp).items()
+                   if r.get("status") == "ok"}
+    todo = [r for r in sd.runs if r.index not in records]
+    writer = (ckpt.Checkpoint(checkpoint, fp, {"device": rig.meta, "plan": fplan.to_meta()},
+                              resume=resume) if checkpoint is not None else None)
+    failures: dict[int, dict] = {}
+    try:
+        from tqdm import tqdm
+
+        with tqdm(total=len(sd.runs), initial=len(sd.runs) - len(todo), disable=quiet,
+                  desc="sweep", unit="run", file=sys.stderr) as bar:
+            if todo:
+                for rec in execute(rig, todo, workers=workers, executor=executor,
+                                   scheduler=scheduler):
+                    if writer is not None:
+                        writer.append(rec)
+                    if rec["status"] == "ok":
+                        records[rec["index"]] = rec
+                    else:
+                        failures[rec["index"]] = rec
+                    bar.update(1)
+    finally:
+        if writer is not None:
+            writer.close()
+
+    spectra = {k: _spectra_of(r) for k, r in records.items()}
+    if noise > 0:
+        spectra = add_noise(spectra, float(noise), int(seed))
+    ok, mat, ill = assemble(sd, spectra)
+    failed = []
+    for k in np.flatnonzero(~ok):
+        _, ra, rb, _ = sd.sources[k]
+        errs = [e for r in (ra, rb) for e in failures.get(r, {}).get("errors", [])]
+        failed.append({"freq_hz": str(fplan.freqs[k]), "runs": [ra, rb], "errors": errs})
+    if failed:
+        warnings.warn(f"{len(failed)} of {len(fplan)} frequencies failed (first: "
+                      f"{failed[0]['freq_hz']} Hz: {failed[0]['errors'][:1]})", stacklevel=2)
+    meta = {
+        "source": "apsam sweep",
+        **{k: v for k, v in rig.meta.items() if k != "toy_params"},
+        "amplitude_pu": design.amplitude_pu,
+        "settle_s": design.settle_s,
+        "plan": fplan.to_meta(),
+        "tricks": {"mirror": mirror, "multitone": multitone, "adaptive_step": adaptive_step,
+                   "max_tones": max_tones, "points_per_cycle": points_per_cycle},
+        "runs": sd.to_meta(),
+        "v_base_v": rig.v_base_v,
+        "noise": {"rel": float(noise), "seed": int(seed),
+                  "where": "added to the kept FFT bins of v_ab and i_ab of every run"},
+        "ill_conditioned": ill,
+        "failed": failed,
+    }
+    if "toy_params" in rig.meta:
+        meta["toy_params"] = rig.meta["toy_params"]
+    return FrequencyResponse(fplan.freq_hz[ok], mat[ok], f1_hz=rig.f1_hz,
+                             kind="admittance", meta=meta)
