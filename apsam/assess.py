@@ -1,0 +1,291 @@
+"""The APSAM assessment: D(jw) -> axis crossings -> IDTA -> verdict, with checks.
+
+Axis poles of a series capacitor
+--------------------------------
+With a series C, ``Z_grid`` is infinite at 0 Hz and at ``2 f1`` (MSD), so in the admittance
+form D has simple poles *on* the contour; where the samples pass one, ``Re D`` and ``Im D``
+change sign through infinity, which is no crossing of the finite curve. The assessment uses
+
+    D'(s) = D(s) * prod_p (s - j w_p) / (s - j w_p + alpha_p),     alpha_p > 0.
+
+Each factor's zero cancels the axis pole and its pole ``j w_p - alpha_p`` lies in the left
+half-plane, so D' has the same RHP zeros and poles as D (this is the usual indentation of the
+contour around the axis pole into the RHP side, done on the function instead of the path);
+it tends to 1 away from the pole and at infinity, so the closure is unchanged. Any
+``alpha_p > 0`` is exact; it only sets how smoothly D' passes the pole: near it
+``D' ~ r / (j (w - w_p) + alpha_p)``, a function whose own scale is ``alpha_p``. The choice
+``alpha_p = 2 pi max(10 Hz, 4 gap)`` (``gap`` the width in Hz of the sample interval around
+the pole, at least the median spacing) keeps that scale well above the 1-2 Hz sampling of the
+low-frequency band, so D' is as smooth there as D is elsewhere (a small alpha would leave a
+sharp turn of D' inside the gap; with a zero of D a few Hz from the pole, as in the seed's
+series-compensation case, a 2-gap alpha left 1 Hz data unresolved in our tests where 10 Hz
+did not). Its only cost is that D' differs from D within ~10 Hz of the pole frequencies,
+which is why the critical-pole estimate is given the untreated D.
+
+In the impedance form ``det(I + Z_DFIG Y_grid) = D / (det Y_DFIG det Z_grid)`` the poles of D
+and of ``det Z_grid`` cancel, so that form needs no treatment.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings as _warnings
+
+import numpy as np
+
+from . import crossings as cr
+from . import idta
+from .determinant import FORMS, determinant_from_matrices
+from .errors import InputError
+from .gnc import gnc
+from .response import FREQ_ATOL_HZ, FrequencyResponse, invert_matrix
+from .results import Assessment, UnresolvedInterval
+
+#: Fewest samples an assessment accepts: the crossings, the end slopes (outer 20 % of each
+#: end) and the interpolation checks need a handful on each side of f1.
+MIN_POINTS = 16
+
+#: alpha_p in units of 2 pi * (gap around the pole): see the module docstring.
+ALPHA_GAPS = 4.0
+
+#: Smallest alpha_p / (2 pi), Hz: see the module docstring.
+ALPHA_MIN_HZ = 10.0
+
+
+def axis_pole_alphas(freq_hz: np.ndarray, poles_hz) -> tuple[float, ...]:
+    """Indentation constants ``alpha_p`` (rad/s) for each axis pole, see module docstring."""
+    f = np.asarray(freq_hz, dtype=float)
+    med = float(np.median(np.diff(f))) if f.size > 1 else 1.0
+    out = []
+    for fp in poles_hz:
+        i = np.searchsorted(f, fp)
+        gap = f[i] - f[i - 1] if 0 < i < f.size else med
+        out.append(2.0 * np.pi * max(ALPHA_MIN_HZ, ALPHA_GAPS * max(gap, med)))
+    return tuple(out)
+
+
+def axis_pole_factor(freq_hz: np.ndarray, poles_hz, alphas) -> np.ndarray:
+    """``prod_p (jw - j w_p) / (jw - j w_p + alpha_p)`` at ``freq_hz`` (Hz), dimensionless."""
+    s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
+    out = np.ones(s.shape, dtype=complex)
+    for fp, alpha in zip(poles_hz, alphas, strict=True):
+        sp = 2j * np.pi * fp
+        out = out * (s - sp) / (s - sp + alpha)
+    return out
+
+
+def _adj2(m: np.ndarray) -> np.ndarray:
+    """Adjugate of a stack of 2x2 matrices (``adj(M) = det(M) M^-1``, also when singular)."""
+    out = np.empty_like(m)
+    out[:, 0, 0], out[:, 1, 1] = m[:, 1, 1], m[:, 0, 0]
+    out[:, 0, 1], out[:, 1, 0] = -m[:, 0, 1], -m[:, 1, 0]
+    return out
+
+
+def d_noise_std(z_grid: np.ndarray, y_dfig: np.ndarray, form: str) -> np.ndarray:
+    """Standard deviation of D per unit relative noise on the device admittance (first order).
+
+    With independent circular noise of relative standard deviation 1 on each entry of
+    ``Y_DFIG``, ``dD = sum_ij G_ij Y_ij eps_ij`` and ``std(D) = sqrt(sum_ij |G_ij Y_ij|^2)``,
+    ``G = dD/dY``:
+
+    * admittance form, ``F = I + Z Y``: ``dD = tr(adj(F) Z dY)``, ``G = (adj(F) Z)^T``;
+    * impedance form, ``F = I + Y^-1 Z^-1``: ``d(Y^-1) = -Y^-1 dY Y^-1`` gives
+      ``G = -(Y^-1 Z^-1 adj(F) Y^-1)^T``.
+
+    Parameters
+    ----------
+    z_grid, y_dfig : ndarray, shape (n, 2, 2)
+        Ohm and siemens.
+    form : {"admittance", "impedance"}
+    """
+    z, y = np.asarray(z_grid), np.asarray(y_dfig)
+    if form == "admittance":
+        g = np.swapaxes(_adj2(np.eye(2)[None] + z @ y) @ z, 1, 2)
+    else:
+        zd, yg = invert_matrix(y), invert_matrix(z)
+        g = -np.swapaxes(zd @ yg @ _adj2(np.eye(2)[None] + zd @ yg) @ zd, 1, 2)
+    return np.sqrt(np.sum(np.abs(g * y) ** 2, axis=(1, 2)))
+
+
+def _needs_mirror(freq_hz: np.ndarray, f1_hz: float) -> bool:
+    """One-sided data: most mirror frequencies ``2 f1 - f`` lie outside the data's range."""
+    fm = 2.0 * f1_hz - freq_hz
+    outside = (fm < freq_hz[0] - FREQ_ATOL_HZ) | (fm > freq_hz[-1] + FREQ_ATOL_HZ)
+    return bool(outside.mean() > 0.5)
+
+
+def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimator=None,
+           noise_rel: float = 0.0, complete_mirror="auto") -> Assessment:
+    """Assess the stability of a device on a grid with the APSAM criterion.
+
+    Parameters
+    ----------
+    device : FrequencyResponse
+        Device admittance (S) or impedance (ohm, inverted first), MSD.
+    grid : SeriesRLC or MeasuredGrid
+        Anything with ``impedance(freq_hz, f1_hz)`` (ohm, ``(n, 2, 2)``); ``axis_poles_hz(f1_hz)``
+        (Hz; none if absent) and ``describe()`` are used when present.
+    form : {"admittance", "impedance"}
+        ``det(I + Z_grid Y_DFIG)`` or ``det(I + Z_DFIG Y_grid)``.
+    estimator : str, optional
+        Critical-pole estimator name, passed on to
+        :func:`apsam.critical_pole.estimate_critical_pole`.
+    noise_rel : float
+        Declared relative noise (one standard deviation) of every entry of the device data;
+        widens the uncertainty band of the path near the origin.
+    complete_mirror : {"auto", True, False}
+        Add the mirror-frequency samples ``Y(2 f1 - f) = P conj(Y(f)) P``; "auto" does so when
+        the data are one-sided.
+
+    Returns
+    -------
+    Assessment
+        ``freq_hz`` and ``d`` are the samples assessed: D with the axis-pole factor applied
+        (module docstring), at the device frequencies kept. ``extra["seed_rule_stable"]``
+        tells what the seed's rule "last IDTA within the first +-1" alone would say; it
+        differs from ``stable`` when D grows like ``s^k`` (``extra["end_degree"]``, k > 0) at
+        the range ends, whose closing arc adds k/2 clockwise turns (:mod:`apsam.idta`).
+
+    Raises
+    ------
+    InputError
+        For a bad ``form``, ``noise_rel`` or ``complete_mirror``, or too few samples.
+    """
+    if form not in FORMS:
+        raise InputError(f"form must be 'admittance' or 'impedance', got {form!r}")
+    if not (np.isfinite(noise_rel) and noise_rel >= 0):
+        raise InputError(f"noise_rel must be a number >= 0, got {noise_rel!r}")
+    if complete_mirror not in ("auto", True, False):
+        raise InputError(f"complete_mirror must be 'auto', True or False, got "
+                         f"{complete_mirror!r}")
+    notes: list[str] = []
+    unresolved: list[UnresolvedInterval] = []
+    y = device if device.kind == "admittance" else device.inverted()
+    f1 = y.f1_hz
+    if len(y) < 2:
+        raise InputError(f"the device data have {len(y)} samples; at least {MIN_POINTS} "
+                         "are needed")
+    mirror = _needs_mirror(y.freq_hz, f1) if complete_mirror == "auto" else complete_mirror
+    if mirror:
+        n0 = len(y)
+        y = y.completed_by_mirror()
+        notes.append(f"the data were completed by the mirror relation Y(2 f1 - f) = "
+                     f"P conj(Y(f)) P ({len(y) - n0} samples added); this assumes a balanced "
+                     "three-phase device")
+    # a grid object without axis poles (no series C) need not define the method
+    pole_fn = getattr(grid, "axis_poles_hz", None)
+    poles = tuple(float(p) for p in pole_fn(f1)) if pole_fn is not None else ()
+    at_pole = np.zeros(len(y), dtype=bool)
+    for fp in poles:
+        at_pole |= np.abs(y.freq_hz - fp) <= FREQ_ATOL_HZ
+    if at_pole.any():
+        notes.append("dropped the samples at " + ", ".join(
+            f"{v:g} Hz" for v in y.freq_hz[at_pole]) + ", where the grid impedance is "
+            "infinite (series capacitor)")
+        y = y.select(~at_pole)
+    if len(y) < MIN_POINTS:
+        raise InputError(f"the device data have {len(y)} usable samples; at least "
+                         f"{MIN_POINTS} are needed")
+    f = y.freq_hz
+    z = grid.impedance(f, f1)
+    d_raw = determinant_from_matrices(z, y.matrix, form)
+    alphas = axis_pole_alphas(f, poles) if poles else ()
+    if form == "admittance" and poles:
+        factor = axis_pole_factor(f, poles, alphas)
+    else:
+        factor = np.ones(f.size, dtype=complex)
+    noise = noise_rel * d_noise_std(z, y.matrix, form) * np.abs(factor)
+    d = d_raw * factor
+
+    # -- crossings, IDTA, winding ---------------------------------------------------------
+    # crossings of the path with the higher-order interpolant inserted where the chord
+    # passes close by the origin; their intervals refer to the original samples
+    f_ref, d_ref = cr.refine_path(f, d)
+    cross = [dataclasses.replace(c, interval=int(np.clip(np.searchsorted(f, c.freq_hz) - 1, 0,
+                                                         f.size - 2)))
+             for c in cr.crossings(f_ref, d_ref)]
+    types = np.array([c.type for c in cross], dtype=int)
+    levels = np.array([c.level for c in cross], dtype=int)
+    region = idta.stable_region(levels)
+    wind = idta.winding(f_ref, d_ref, types, f1)
+    resolved = True
+    if (types == 0).any() or np.any(d == 0):
+        resolved = False
+        at = [c.freq_hz for c in cross if c.type == 0]
+        notes.append("D passes through the origin (a zero on the jw-axis, marginal stability)"
+                     + (f" near {at[0]:g} Hz" if at else ""))
+    for k in idta.level_skips(types):
+        resolved = False
+        lo, hi = cross[k - 1].interval, cross[k].interval
+        unresolved.append(UnresolvedInterval(float(f[lo]), float(f[hi + 1]),
+                                             "the crossing sequence skips an axis (level "
+                                             "jump of 2): the side of the origin is unknown"))
+    amb = cr.ambiguous_intervals(f, d, noise if noise_rel > 0 else None)
+    if amb:
+        resolved = False
+        unresolved.extend(amb)
+        notes.append(f"{len(amb)} frequency interval(s) leave the path near the origin "
+                     "ambiguous; add samples in " + ", ".join(
+                         f"[{u.fmin_hz:g}, {u.fmax_hz:g}] Hz" for u in amb[:5])
+                     + (" ..." if len(amb) > 5 else ""))
+    if not wind.converged:
+        resolved = False
+        notes.append(
+            f"the ends of the data do not close the D curve clearly (|D| grows like "
+            f"|f - f1|^{wind.slopes[0]:.2f} and ^{wind.slopes[1]:.2f} at the two ends, end "
+            f"directions {np.degrees(wind.closure_gap_rad):.0f} deg from the expected "
+            "closure): extend the frequency range")
+    rhp = wind.rhp_zeros
+    if rhp < 0:
+        resolved = False
+        notes.append(f"D winds {-rhp} time(s) net counter-clockwise around the origin: D has "
+                     "RHP poles, so the method's assumption (no RHP poles in Y_DFIG or "
+                     "Z_grid) is violated and the RHP-zero count cannot be read off")
+    seed_rule = bool(len(levels) == 0 or region[0] <= levels[-1] <= region[1])
+
+    # -- GNC cross-check ----------------------------------------------------------------
+    gnc_res = None
+    try:
+        gnc_res, gnc_conv = gnc(f, z, y.matrix, f1, poles, alphas)
+        if gnc_conv and wind.converged and gnc_res.rhp_zeros != rhp:
+            resolved = False
+            notes.append(f"the GNC counts {gnc_res.rhp_zeros} RHP zero(s) but the D "
+                         f"trajectory {rhp}: the data are too sparse somewhere; refine the "
+                         "sampling")
+    except (ValueError, FloatingPointError) as exc:  # a degenerate eigenproblem: report
+        notes.append(f"the GNC cross-check failed ({exc})")
+
+    # -- critical pole ---------------------------------------------------------------------
+    cp = None
+    try:
+        from .critical_pole import estimate_critical_pole
+    except ImportError:
+        notes.append("critical-pole estimation is not available in this installation")
+    else:
+        with _warnings.catch_warnings():
+            _warnings.simplefilter("ignore", RuntimeWarning)
+            kw = {} if estimator is None else {"estimator": estimator}
+            cp = estimate_critical_pole(y, grid, form=form, d=d_raw, crossings=cross,
+                                        noise_rel=noise_rel, **kw)
+    if cp is not None:
+        if rhp >= 0 and (cp.real > 0) != (rhp > 0):
+            resolved = False
+            notes.append(f"the critical pole's real part ({cp.real:.3g} 1/s) disagrees with "
+                         f"the IDTA verdict ({rhp} RHP zero(s)); refine the sampling near "
+                         f"{cp.freq_hz:g} Hz")
+        if cp.uncertainty is not None and abs(cp.real) <= cp.uncertainty[0]:
+            resolved = False
+            notes.append(f"the critical pole's real part {cp.real:.3g} 1/s is within its "
+                         f"uncertainty {cp.uncertainty[0]:.2g} 1/s of zero: the margin is "
+                         "not significant")
+    stable = bool(rhp == 0 and resolved)
+    describe = getattr(grid, "describe", None)
+    extra = {"grid": describe() if describe is not None else type(grid).__name__,
+             "f1_hz": float(f1), "end_degree": int(wind.degree),
+             "seed_rule_stable": seed_rule, "noise_rel": float(noise_rel),
+             "axis_poles_hz": list(poles)}
+    return Assessment(stable=stable, rhp_zeros=int(rhp), resolved=bool(resolved),
+                      warnings=notes, crossings=cross, stable_region=region,
+                      critical_pole=cp, gnc=gnc_res, freq_hz=f, d=d, unresolved=unresolved,
+                      form=form, extra=extra)
