@@ -15,40 +15,34 @@ Public API (used by :mod:`sweep` and the command line)::
     parse_freqs(spec) -> ndarray (Hz; "5,55.5,-300" or "start:stop:step", exact decimals)
 """
 
-from .events import ParameterStep, VoltageDip, parse_event
-from .freqs import parse_freqs
-from .linearize import (
-    EigenResult,
-    StateSpace,
-    closed_loop_eigen,
-    device_admittance,
-    device_state_space,
-    grid_impedance,
-    linearize_report,
-)
-from .operating_point import OperatingPoint, operating_point
-from .scenario import Scenario, list_scenarios, load_scenario
-from .simulation import DeviceRun, SimResult, simulate, simulate_device
+import importlib
 
-__all__ = [
-    "DeviceRun",
-    "EigenResult",
-    "OperatingPoint",
-    "ParameterStep",
-    "Scenario",
-    "SimResult",
-    "StateSpace",
-    "VoltageDip",
-    "closed_loop_eigen",
-    "device_admittance",
-    "device_state_space",
-    "grid_impedance",
-    "linearize_report",
-    "list_scenarios",
-    "load_scenario",
-    "operating_point",
-    "parse_event",
-    "parse_freqs",
-    "simulate",
-    "simulate_device",
-]
+#: Public name -> submodule defining it. Imported on first use (PEP 562), so that
+#: ``apsam --help`` or ``apsam assess`` do not pay for numba and scipy.optimize.
+_EXPORTS = {
+    "ParameterStep": "events", "VoltageDip": "events", "parse_event": "events",
+    "EigenResult": "linearize", "StateSpace": "linearize",
+    "closed_loop_eigen": "linearize", "device_admittance": "linearize",
+    "device_state_space": "linearize", "grid_impedance": "linearize",
+    "linearize_report": "linearize",
+    "OperatingPoint": "operating_point", "operating_point": "operating_point",
+    "Scenario": "scenario", "list_scenarios": "scenario", "load_scenario": "scenario",
+    "DeviceRun": "simulation", "SimResult": "simulation", "simulate": "simulation",
+    "simulate_device": "simulation",
+    "parse_freqs": "freqs",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'emt' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))
