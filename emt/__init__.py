@@ -25,7 +25,7 @@ _EXPORTS = {
     "closed_loop_eigen": "linearize", "device_admittance": "linearize",
     "device_state_space": "linearize", "grid_impedance": "linearize",
     "linearize_report": "linearize",
-    "OperatingPoint": "operating_point", "operating_point": "operating_point",
+    "OperatingPoint": "equilibrium", "operating_point": "equilibrium",
     "Scenario": "scenario", "list_scenarios": "scenario", "load_scenario": "scenario",
     "DeviceRun": "simulation", "SimResult": "simulation", "simulate": "simulation",
     "simulate_device": "simulation",

@@ -24,7 +24,7 @@ from apsam.msd import dq_to_msd
 from apsam.response import FrequencyResponse
 
 from . import model as m
-from .operating_point import OperatingPoint, operating_point
+from .equilibrium import OperatingPoint, operating_point
 from .packing import network_rlc, state_scales
 from .scenario import Scenario
 

@@ -20,7 +20,7 @@ from apsam.errors import InputError
 from . import kernel
 from . import model as m
 from .events import event_table
-from .operating_point import OperatingPoint, operating_point
+from .equilibrium import OperatingPoint, operating_point
 from .packing import state_scales
 from .scenario import Scenario
 

@@ -14,7 +14,7 @@ from apsam.errors import InputError
 from emt import kernel
 from emt import model as m
 from emt.events import ParameterStep, VoltageDip, event_table, parse_event
-from emt.operating_point import phasor_solution, scaled_rhs
+from emt.equilibrium import phasor_solution, scaled_rhs
 from emt.packing import bases, state_scales
 
 REPO = Path(__file__).resolve().parents[1]
