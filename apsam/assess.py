@@ -24,6 +24,17 @@ which is why the critical-pole estimate is given the untreated D.
 
 In the impedance form ``det(I + Z_DFIG Y_grid) = D / (det Y_DFIG det Z_grid)`` the poles of D
 and of ``det Z_grid`` cancel, so that form needs no treatment.
+
+RHP poles of Z_DFIG in the impedance form
+-----------------------------------------
+The same identity makes every RHP zero of ``det Y_DFIG`` (a non-minimum-phase device, as the
+EMT DFIG is) an RHP pole of the impedance form, which then winds ``Z - P`` times. A passive
+grid's ``det Z_grid`` has no RHP zeros or poles, and a self-stable device's ``det Y_DFIG`` no
+RHP poles, so ``P`` is the clockwise winding of ``det Y_DFIG(jw)`` on the same contour and the
+count is corrected to ``winding + P``. Added step by step on one path, that is the winding of
+``D_imp det Y_DFIG = det(Y_DFIG + Y_grid)`` (:func:`impedance_form_correction`), which stays
+smooth where a zero of ``det Y_DFIG`` lies close to the axis. Where the data do not settle it,
+the result is flagged unresolved.
 """
 
 from __future__ import annotations
@@ -35,9 +46,9 @@ import numpy as np
 
 from . import crossings as cr
 from . import idta
-from .determinant import FORMS, determinant_from_matrices
+from .determinant import FORMS, det2, determinant_from_matrices
 from .errors import InputError
-from .gnc import gnc
+from .gnc import gnc_details
 from .response import FREQ_ATOL_HZ, FrequencyResponse, invert_matrix
 from .results import Assessment, UnresolvedInterval
 
@@ -106,6 +117,74 @@ def d_noise_std(z_grid: np.ndarray, y_dfig: np.ndarray, form: str) -> np.ndarray
         zd, yg = invert_matrix(y), invert_matrix(z)
         g = -np.swapaxes(zd @ yg @ _adj2(np.eye(2)[None] + zd @ yg) @ zd, 1, 2)
     return np.sqrt(np.sum(np.abs(g * y) ** 2, axis=(1, 2)))
+
+
+def _det_winding(freq_hz, d, f1_hz, noise):
+    """Clockwise turns of a sampled determinant's closed curve (as for D), or a reason."""
+    f_ref, d_ref = cr.refine_path(freq_hz, d)
+    _, types, _, _ = cr.locate_crossings(f_ref, d_ref)
+    if np.any(d == 0) or (types == 0).any() or idta.level_skips(types).size:
+        return None, "it passes through the origin"
+    amb = cr.ambiguous_intervals(freq_hz, d, noise)
+    if amb:
+        return None, f"it passes the origin ambiguously in [{amb[0].fmin_hz:g}, " \
+                     f"{amb[0].fmax_hz:g}] Hz"
+    w = idta.winding(f_ref, d_ref, types, f1_hz)
+    if not w.converged:
+        return None, f"its ends do not fix the closure (slopes {w.slopes[0]:.2f}, " \
+                     f"{w.slopes[1]:.2f})"
+    return int(w.rhp_zeros), ""
+
+
+def impedance_form_correction(freq_hz: np.ndarray, z_grid: np.ndarray, y_dfig: np.ndarray,
+                              f1_hz: float, noise_rel: float = 0.0):
+    """RHP zeros of D for the impedance form: the winding of ``D_imp det Y_DFIG``.
+
+    ``D_imp = det(I + Z_DFIG Y_grid)`` winds ``Z - P`` times, ``P`` the RHP zeros of
+    ``det Y_DFIG`` (module docstring). Adding ``P``, the winding of ``det Y_DFIG`` on the same
+    contour, is adding phases step by step, i.e. taking the winding of the product
+    ``D_imp det Y_DFIG = det(Y_DFIG + Y_grid)`` on one path. That is what is computed: the
+    product is smooth where a zero of ``det Y_DFIG`` sits close to the axis (the EMT DFIG has
+    one 0.5 1/s right of f1, where no sample can be taken), whereas each factor alone then
+    swings by half a turn in one sample gap and its own path is a guess; the guesses need not
+    cancel. Its closure is :func:`apsam.idta.winding`'s (``Y ~ 1/s`` per entry gives
+    ``det ~ s^-2``, ``k = -2``; the degree is estimated from the data's ends, not assumed).
+    ``det Y_DFIG``'s own winding is given beside it for the report.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (n,)
+        Hz, without the grid's axis poles.
+    z_grid, y_dfig : ndarray, shape (n, 2, 2)
+        Ohm and siemens, MSD.
+    f1_hz : float
+        Fundamental frequency, Hz.
+    noise_rel : float
+        Declared relative noise of every entry of ``Y_DFIG``.
+
+    Returns
+    -------
+    zeros : int or None
+        RHP zeros of D, or None where the data do not settle it.
+    own : int or None
+        Winding of ``det Y_DFIG`` on its own path (None where unclear).
+    why : str
+        Why ``zeros`` is None (empty otherwise).
+    """
+    yy = np.asarray(y_dfig, dtype=complex)
+    m = yy + invert_matrix(np.asarray(z_grid, dtype=complex))
+    prod = det2(m)
+    # first-order std of det(Y + Y_grid) for independent relative noise on each entry of Y:
+    # d det M = tr(adj(M) dY)
+    noise = None
+    if noise_rel > 0:
+        noise = noise_rel * np.sqrt(np.sum(np.abs(np.swapaxes(_adj2(m), 1, 2) * yy) ** 2,
+                                           axis=(1, 2)))
+    zeros, why = _det_winding(freq_hz, prod, f1_hz, noise)
+    if zeros is not None and zeros < 0:
+        zeros, why = None, "det(Y_DFIG + Y_grid) winds counter-clockwise: RHP poles"
+    own, _ = _det_winding(freq_hz, det2(yy), f1_hz, None)
+    return zeros, own, ("det(Y_DFIG + Y_grid) = D_imp det Y_DFIG: " + why) if why else ""
 
 
 def _needs_mirror(freq_hz: np.ndarray, f1_hz: float) -> bool:
@@ -237,6 +316,30 @@ def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimat
             f"directions {np.degrees(wind.closure_gap_rad):.0f} deg from the expected "
             "closure): extend the frequency range")
     rhp = wind.rhp_zeros
+    if form == "impedance":
+        # D_imp = D / (det Y_DFIG det Z_grid): the RHP zeros of det Y_DFIG are RHP poles of
+        # D_imp, so its winding is Z - P; Z is the winding of D_imp det Y_DFIG on one path
+        zeros, own, why = impedance_form_correction(f, z, y.matrix, f1, noise_rel)
+        if zeros is None:
+            resolved = False
+            notes.append("the impedance form's winding counts the RHP zeros of D minus the RHP "
+                         "poles of Z_DFIG (the RHP zeros of det Y_DFIG), and their number could "
+                         f"not be read from the data ({why}): use the admittance form")
+        elif zeros != rhp or (own is not None and own != 0):
+            if own == zeros - rhp:
+                notes.append(f"Z_DFIG has {own} RHP pole(s) (det Y_DFIG winds {own} time(s) "
+                             "clockwise around the origin): the impedance form's winding "
+                             f"{rhp} was corrected to {zeros} RHP zero(s) of D")
+            else:
+                own_txt = "unclear" if own is None else f"{own} time(s)"
+                notes.append(f"Z_DFIG has RHP poles: the impedance form's winding {rhp} was "
+                             f"corrected to {zeros} RHP zero(s) of D, the winding of "
+                             "D_imp det Y_DFIG = det(Y_DFIG + Y_grid) on one path; det "
+                             f"Y_DFIG alone winds {own_txt} on its own samples, so the "
+                             "impedance form's own curve (its crossings and IDTA) is wrong "
+                             "where a zero of det Y_DFIG lies close to the axis between "
+                             "samples, which the product cancels")
+            rhp = zeros
     if rhp < 0:
         resolved = False
         notes.append(f"D winds {-rhp} time(s) net counter-clockwise around the origin: D has "
@@ -247,12 +350,22 @@ def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimat
     # -- GNC cross-check ----------------------------------------------------------------
     gnc_res = None
     try:
-        gnc_res, gnc_conv = gnc(f, z, y.matrix, f1, poles, alphas)
-        if gnc_conv and wind.converged and gnc_res.rhp_zeros != rhp:
+        # the GNC works on L = Z_grid Y_DFIG in either form, so it counts the RHP zeros of D
+        # (for the impedance form: after the correction above)
+        gd = gnc_details(f, z, y.matrix, f1, poles, alphas)
+        gnc_res = gd.result
+        if gd.converged and wind.converged and gnc_res.rhp_zeros != rhp:
             resolved = False
             notes.append(f"the GNC counts {gnc_res.rhp_zeros} RHP zero(s) but the D "
                          f"trajectory {rhp}: the data are too sparse somewhere; refine the "
                          "sampling")
+        if not gd.per_locus_exact:
+            notes.append("the GNC's split of its count between the two eigenloci "
+                         f"{list(gnc_res.encirclements)} is best effort (the loci move half a "
+                         "turn or more between samples" + (" in " + ", ".join(
+                             f"[{a:g}, {b:g}] Hz" for a, b in gd.reconciled_hz[:3])
+                             if gd.reconciled_hz else ", or do not close on themselves")
+                         + "); its total is the winding of det(I + L)")
     except (ValueError, FloatingPointError) as exc:  # a degenerate eigenproblem: report
         notes.append(f"the GNC cross-check failed ({exc})")
 

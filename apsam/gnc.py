@@ -3,20 +3,43 @@
 ``det(I + L) = (1 + l_1)(1 + l_2)`` with ``l_1, l_2`` the eigenvalues of L, so the net
 clockwise encirclements of -1 by the two eigenloci add up to those of the origin by D. The
 GNC gets them from the eigenvalues instead of from D's axis crossings: eigenvalues per
-frequency, branch tracking (so the loci do not swap between samples), the unwrapped phase of
-``1 + l`` along each locus, and the same closure of the curve outside the data as
+frequency, branch tracking (so the loci do not swap between samples), the phase of ``1 + l``
+step by step along each locus, and the same closure of the curve outside the data as
 :func:`apsam.idta.winding` (``k`` from the growth of ``|1 + l|`` at the ends, ``k/2`` turns on
 the large arc).
 
-Axis poles of a series capacitor (``Z_grid`` infinite at 0 Hz and ``2 f1``) make one
-eigenvalue infinite there. As for D (see :mod:`apsam.assess`), the row of ``I + L`` that holds
-the infinite grid channel is multiplied by ``phi_p = (s - j w_p) / (s - j w_p + alpha_p)``:
-``det(Phi (I + L)) = D prod phi_p`` is exactly the treated D, and ``Phi (I + L)`` is finite on
-the whole axis, so its two eigenloci (``1 + l`` away from the poles) can be tracked and their
-turns counted without passing through infinity.
+Axis poles of a series capacitor
+--------------------------------
+With a series C, ``Z_grid`` is infinite at 0 Hz (channel 1, ``Z(s)``) and at ``2 f1``
+(channel 2, ``Z(s - j 2 w1)``), so one eigenvalue of L is infinite there. As for D (see
+:mod:`apsam.assess`), the row of ``I + L`` that holds the infinite grid channel is multiplied
+by ``phi_p = (s - j w_p) / (s - j w_p + alpha_p)``: ``det(Phi (I + L)) = D prod phi_p`` is the
+treated D for *any* row, but only the row of the infinite channel makes ``Phi (I + L)`` finite
+near the pole. Treating the other row leaves one eigenvalue of ``Phi (I + L)`` going to
+infinity at the pole and the other to zero (their product stays finite), so both loci make
+about half a turn inside the sample gap around the pole, in directions the samples cannot
+tell, and the per-locus phases no longer add up to the phase of D: a full turn lost or gained
+per pole. The channel is therefore identified from the data (:func:`pole_channel`) by the
+pole's signature, not by the size of ``|Z|``: with a large C (an electrically long,
+strongly compensated line whose L-C resonance is a few Hz) the capacitor's ``1/(w C)`` at the
+samples next to the pole is *smaller* than the other channel's ``w L`` at ``-2 f1``.
+
+Guarantees
+----------
+Step by step the two loci's phase increments must add up to that of their product (the
+treated D). Eigenvalue tracking cannot ensure this where a locus makes half a turn or more
+between samples. Such intervals get the matrices' local cubic inserted first (as the D path,
+:func:`apsam.crossings.refine_path`); where they still disagree by a full turn, the locus with
+the larger (less certain) step takes the difference, so the sum of the per-locus counts is
+always the winding of the product, and the per-locus split is flagged as best effort
+(:attr:`GNCDetails.per_locus_exact`). The total is the product's winding with the closure of
+:func:`apsam.idta.winding`: the GNC's count of RHP zeros follows the theorem
+(``sum of encirclements = winding of det(I + L)``) even when the individual loci are unclear.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -24,6 +47,17 @@ from .crossings import insert_interpolated, refine_intervals
 from .determinant import det2
 from .idta import CLOSURE_LIMIT_RAD, end_degree, wrap_angle
 from .results import GNCResult
+
+#: A tracked locus whose phase moves more than this (rad) between two samples gets the
+#: matrices' local cubic inserted there: a quarter turn is where the chord of a curve starts
+#: to misjudge on which side of the origin it passes (the D path uses the same idea).
+LOCUS_STEP_RAD = np.pi / 2
+
+#: After refinement, a step in which *both* loci move more than this (rad) leaves the split
+#: between the loci unclear even when their sum agrees with the product (each could be off by
+#: a turn in opposite directions); 2 pi / 3 as in :data:`apsam.idta.CLOSURE_LIMIT_RAD`: the
+#: other way round would then need at most half again as much unseen phase.
+LOCUS_AMBIGUOUS_RAD = 2.0 * np.pi / 3.0
 
 
 def eig2(m: np.ndarray) -> np.ndarray:
@@ -70,22 +104,157 @@ def track_branches(eig: np.ndarray, by_magnitude: np.ndarray | None = None) -> n
     return e
 
 
-def _cw_phase(g: np.ndarray) -> float:
-    """Clockwise phase (rad) along a sampled curve, step by step (each step < pi)."""
-    return float(-np.sum(np.angle(g[1:] / g[:-1])))
+def pole_channel(freq_hz: np.ndarray, z_grid: np.ndarray, pole_hz: float) -> int:
+    """The MSD channel (0 or 1) in which ``Z_grid`` has its pole at ``pole_hz``.
+
+    Near a simple pole ``z_cc ~ r / (j (w - w_p))``, so ``q = z_cc (f - f_p)`` tends to the
+    same value from both sides; for a channel that is finite there, ``q`` changes sign with
+    ``f - f_p``. The channel whose ``q`` at the nearest samples below and above the pole
+    points most nearly the same way is the pole's. This is scale-free: the size of ``|Z|``
+    is no guide (module docstring). With samples on one side only, the larger ``|z_cc|`` at
+    the nearest sample is taken.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (n,)
+        Hz, without the pole itself.
+    z_grid : ndarray, shape (n, 2, 2)
+        Grid impedance, ohm, MSD.
+    pole_hz : float
+        Hz.
+
+    Returns
+    -------
+    int
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    diag = np.asarray(z_grid, dtype=complex)[:, [0, 1], [0, 1]]
+    below, above = np.flatnonzero(f < pole_hz), np.flatnonzero(f > pole_hz)
+    if below.size and above.size:
+        lo, hi = below[-1], above[0]
+        q_lo = diag[lo] * (f[lo] - pole_hz)
+        q_hi = diag[hi] * (f[hi] - pole_hz)
+        norm = np.abs(q_lo) * np.abs(q_hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cos = np.where(norm > 0, np.real(q_lo * np.conj(q_hi)) / norm, -np.inf)
+        return int(np.argmax(cos))
+    near = int(np.argmin(np.abs(f - pole_hz)))
+    return int(np.argmax(np.abs(diag[near])))
 
 
-def _closed_turns(freq_hz, g, f1_hz):
-    """Clockwise turns of a sampled curve closed as in :func:`apsam.idta.winding`."""
+def treated_return_difference(freq_hz: np.ndarray, z_grid: np.ndarray, y_dfig: np.ndarray,
+                              axis_poles_hz=(), alphas=()) -> tuple[np.ndarray, tuple]:
+    """``Phi (I + Z_grid Y_DFIG)``: the pole channel's row times ``phi_p`` for each axis pole.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (n,)
+        Hz, without samples at the axis poles.
+    z_grid, y_dfig : ndarray, shape (n, 2, 2)
+        Ohm and siemens, MSD.
+    axis_poles_hz : sequence of float
+        Hz.
+    alphas : sequence of float
+        ``alpha_p``, rad/s (as for D, :func:`apsam.assess.axis_pole_alphas`).
+
+    Returns
+    -------
+    m : ndarray, shape (n, 2, 2)
+        Dimensionless; ``det(m) = D prod phi_p``.
+    channels : tuple of int
+        The channel treated for each pole (:func:`pole_channel`).
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    z = np.asarray(z_grid, dtype=complex)
+    m = np.eye(2)[None] + z @ np.asarray(y_dfig, dtype=complex)
+    s = 2j * np.pi * f
+    channels = []
+    for fp, alpha in zip(axis_poles_hz, alphas, strict=True):
+        c = pole_channel(f, z, fp)
+        sp = 2j * np.pi * fp
+        m[:, c, :] = m[:, c, :] * ((s - sp) / (s - sp + alpha))[:, None]
+        channels.append(c)
+    return m, tuple(channels)
+
+
+def _steps(g: np.ndarray) -> np.ndarray:
+    """Counter-clockwise phase increments (rad, each in (-pi, pi]) along sampled curves."""
+    return np.angle(g[1:] / g[:-1])
+
+
+def reconcile_steps(locus_steps: np.ndarray, product_steps: np.ndarray):
+    """Make the loci's phase increments add up to the product's, step by step.
+
+    Where they differ by a multiple of 2 pi (a locus made half a turn or more between two
+    samples; the samples do not tell which), the locus with the larger step, the less certain
+    one, takes the difference.
+
+    Parameters
+    ----------
+    locus_steps : ndarray, shape (m, 2)
+        Wrapped phase increments of the two tracked loci, rad.
+    product_steps : ndarray, shape (m,)
+        Wrapped phase increments of their product, rad.
+
+    Returns
+    -------
+    steps : ndarray, shape (m, 2)
+        Rad; ``steps.sum(axis=1) == product_steps`` to rounding.
+    changed : ndarray of bool, shape (m,)
+        The steps that were adjusted.
+    """
+    st = np.array(locus_steps, dtype=float)
+    turns = np.round((st.sum(axis=1) - np.asarray(product_steps, dtype=float)) / (2 * np.pi))
+    changed = turns != 0
+    col = np.argmax(np.abs(st), axis=1)
+    rows = np.flatnonzero(changed)
+    st[rows, col[rows]] -= 2.0 * np.pi * turns[rows]
+    return st, changed
+
+
+def _closure(freq_hz, g, f1_hz):
+    """Clockwise closure (rad) of a curve as in :func:`apsam.idta.winding`; ok flag."""
     k, _ = end_degree(freq_hz, g, f1_hz)
     k_used = 0 if k is None else k
     gap = float(wrap_angle(np.angle(g[-1]) - np.angle(g[0]) - k_used * np.pi))
-    turns = (_cw_phase(g) + k_used * np.pi + gap) / (2.0 * np.pi)
-    return turns, k is not None and abs(gap) <= CLOSURE_LIMIT_RAD
+    return k_used * np.pi + gap, k is not None and abs(gap) <= CLOSURE_LIMIT_RAD
 
 
-def gnc(freq_hz: np.ndarray, z_grid: np.ndarray, y_dfig: np.ndarray, f1_hz: float,
-        axis_poles_hz=(), alphas=()) -> tuple[GNCResult, bool]:
+@dataclasses.dataclass(frozen=True)
+class GNCDetails:
+    """The GNC with what it needed to get there.
+
+    Attributes
+    ----------
+    result : GNCResult
+        Loci, per-locus encirclements, total.
+    converged : bool
+        The ends of the product's curve fix its closure (as for D).
+    turns : float
+        Unrounded total clockwise turns (the product's winding).
+    locus_turns : tuple of float
+        Unrounded clockwise turns of each locus, each closed on itself.
+    per_locus_exact : bool
+        False when the per-locus split is best effort: a step had to be reconciled, both loci
+        moved more than :data:`LOCUS_AMBIGUOUS_RAD` in one step, a locus's own closure is
+        unclear, or the rounded per-locus counts do not add up to the total.
+    reconciled_hz : tuple of (float, float)
+        Frequency intervals (Hz) of the reconciled or ambiguous steps.
+    channels : tuple of int
+        The MSD channel treated for each axis pole.
+    """
+
+    result: GNCResult
+    converged: bool
+    turns: float
+    locus_turns: tuple[float, float]
+    per_locus_exact: bool
+    reconciled_hz: tuple[tuple[float, float], ...]
+    channels: tuple[int, ...]
+
+
+def gnc_details(freq_hz: np.ndarray, z_grid: np.ndarray, y_dfig: np.ndarray, f1_hz: float,
+                axis_poles_hz=(), alphas=()) -> GNCDetails:
     """Eigenloci of ``L = Z_grid Y_DFIG`` and their net clockwise encirclements of -1.
 
     Parameters
@@ -103,38 +272,53 @@ def gnc(freq_hz: np.ndarray, z_grid: np.ndarray, y_dfig: np.ndarray, f1_hz: floa
 
     Returns
     -------
-    result : GNCResult
-        ``eigenloci`` are the tracked eigenvalues ``l`` of the treated ``L``
+    GNCDetails
+        ``result.eigenloci`` are the tracked eigenvalues ``l`` of the treated ``L``
         (``1 + l`` are the eigenvalues of ``Phi (I + L)``; ``l`` = those of L away from the
-        axis poles).
+        axis poles), on the frequencies ``result.freq_hz`` (the data plus inserted points).
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    m, channels = treated_return_difference(f, z_grid, y_dfig, axis_poles_hz, alphas)
+    # refine where the product passes the origin closer than its chord is long (as the D
+    # path, apsam.crossings.refine_path) and where a locus moves more than a quarter turn
+    g0 = track_branches(eig2(m))
+    big = np.flatnonzero(np.max(np.abs(_steps(g0)), axis=1) > LOCUS_STEP_RAD)
+    f, m = insert_interpolated(f, m, np.union1d(refine_intervals(f, det2(m)), big))
+    g = track_branches(eig2(m))
+    prod = g[:, 0] * g[:, 1]
+    st, changed = reconcile_steps(_steps(g), _steps(prod))
+    both = np.min(np.abs(st), axis=1) > LOCUS_AMBIGUOUS_RAD
+    flagged = np.flatnonzero(changed | both)
+    # total: the product's winding (sum of the reconciled steps) with the closure of D
+    closure, converged = _closure(f, prod, f1_hz)
+    turns = float((-np.sum(st) + closure) / (2.0 * np.pi))
+    total = int(np.round(turns))
+    locus_turns, locus_ok = [], []
+    for j in range(2):
+        cl, ok = _closure(f, g[:, j], f1_hz)
+        locus_turns.append(float((-np.sum(st[:, j]) + cl) / (2.0 * np.pi)))
+        locus_ok.append(ok)
+    per_locus = tuple(int(np.round(t)) for t in locus_turns)
+    exact = bool(flagged.size == 0 and all(locus_ok) and sum(per_locus) == total)
+    result = GNCResult(f.copy(), g - 1.0, (per_locus[0], per_locus[1]), total)
+    return GNCDetails(result, bool(converged), turns, (locus_turns[0], locus_turns[1]), exact,
+                      tuple((float(f[i]), float(f[i + 1])) for i in flagged), channels)
+
+
+def gnc(freq_hz: np.ndarray, z_grid: np.ndarray, y_dfig: np.ndarray, f1_hz: float,
+        axis_poles_hz=(), alphas=()) -> tuple[GNCResult, bool]:
+    """:func:`gnc_details` reduced to ``(result, converged)``.
+
+    Parameters
+    ----------
+    freq_hz, z_grid, y_dfig, f1_hz, axis_poles_hz, alphas
+        As for :func:`gnc_details`.
+
+    Returns
+    -------
+    result : GNCResult
     converged : bool
         False where the curve's ends do not fix the closure (as for D).
     """
-    f = np.asarray(freq_hz, dtype=float)
-    z = np.asarray(z_grid, dtype=complex)
-    m = np.eye(2)[None] + z @ np.asarray(y_dfig, dtype=complex)
-    s = 2j * np.pi * f
-    for fp, alpha in zip(axis_poles_hz, alphas, strict=True):
-        i = int(np.clip(np.searchsorted(f, fp) - 1, 0, f.size - 2))
-        # the grid channel that is infinite at fp (channel 1 at 0 Hz, 2 at 2 f1 for C)
-        c = int(np.argmax(np.abs(z[i].diagonal()) + np.abs(z[i + 1].diagonal())))
-        sp = 2j * np.pi * fp
-        m[:, c, :] = m[:, c, :] * ((s - sp) / (s - sp + alpha))[:, None]
-    # the same refinement as the D path (apsam.crossings.refine_path): where det(m) passes
-    # the origin closer than its chord is long, the matrices' local cubic is inserted
-    f, m = insert_interpolated(f, m, refine_intervals(f, det2(m)))
-    g = track_branches(eig2(m))
-    per_locus = []
-    for j in range(2):
-        turns, _ = _closed_turns(f, g[:, j], f1_hz)
-        per_locus.append(int(np.round(turns)))
-    # the total from the product: the loci may close onto each other (the mirror relation
-    # maps locus 1 at +f onto locus 2 at 2 f1 - f), so only the pair is a closed curve
-    total_cw = _cw_phase(g[:, 0]) + _cw_phase(g[:, 1])
-    prod = g[:, 0] * g[:, 1]
-    k, _ = end_degree(f, prod, f1_hz)
-    k_used = 0 if k is None else k
-    gap = float(wrap_angle(np.angle(prod[-1]) - np.angle(prod[0]) - k_used * np.pi))
-    total = int(np.round((total_cw + k_used * np.pi + gap) / (2.0 * np.pi)))
-    converged = k is not None and abs(gap) <= CLOSURE_LIMIT_RAD
-    return GNCResult(f.copy(), g - 1.0, (per_locus[0], per_locus[1]), total), converged
+    det = gnc_details(freq_hz, z_grid, y_dfig, f1_hz, axis_poles_hz, alphas)
+    return det.result, det.converged
