@@ -19,8 +19,8 @@ from apsam.errors import InputError
 
 from . import kernel
 from . import model as m
-from .events import event_table
 from .equilibrium import OperatingPoint, operating_point
+from .events import event_table
 from .packing import state_scales
 from .scenario import Scenario
 

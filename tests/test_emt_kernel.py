@@ -13,8 +13,8 @@ import emt
 from apsam.errors import InputError
 from emt import kernel
 from emt import model as m
-from emt.events import ParameterStep, VoltageDip, event_table, parse_event
 from emt.equilibrium import phasor_solution, scaled_rhs
+from emt.events import ParameterStep, VoltageDip, event_table, parse_event
 from emt.packing import bases, state_scales
 
 REPO = Path(__file__).resolve().parents[1]
