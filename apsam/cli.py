@@ -25,6 +25,7 @@ SUBCOMMAND_MODULES = (
     "apsam.cli_assess",
     "emt.cli",
     "sweep.cli",
+    "sweep.cli_study",
     "apsam.cli_validate",
     "apsam.cli_reproduce",
 )

@@ -4,6 +4,12 @@
 HZ] | --freqs SPEC] [--amplitude PU] [--workers N] [--executor local|dask] [--scheduler
 ADDRESS] [--resume] [--noise REL --seed N] [--quiet] --out FILE``
 
+``apsam sweep --adaptive [--tol-sigma 1/s] [--tol-omega rad/s] [--max-points N]`` measures
+a coarse uniform plan (``--df``, default 8 Hz, over ``--fmin``/``--fmax``) and refines it
+where the APSAM assessment on the scenario's grid needs it (:mod:`sweep.adaptive`); the
+output holds every measured point and ``meta["adaptive"]`` the refinement history. Exit
+status 1 also when it stopped before converging (max points or finest step reached).
+
 Extra options (not part of the contract): ``--settle S``, ``--force`` (overwrite
 ``--out``), ``--no-mirror``, ``--no-multitone``, ``--no-adaptive-step``, ``--json``.
 
@@ -49,6 +55,17 @@ def register(subparsers) -> None:
                    "(default -1000)")
     p.add_argument("--fmax", metavar="HZ", default=None, help="uniform plan end "
                    "(default 1000)")
+    p.add_argument("--adaptive", action="store_true",
+                   help="coarse plan, then refine where the APSAM verdict or the critical "
+                   "pole needs it (the grid is the scenario's)")
+    p.add_argument("--tol-sigma", type=float, default=None, metavar="1/s",
+                   help="--adaptive: stop when sigma moves less than this between rounds "
+                   "(default 0.01)")
+    p.add_argument("--tol-omega", type=float, default=None, metavar="rad/s",
+                   help="--adaptive: stop when omega moves less than this between rounds "
+                   "(default 0.2)")
+    p.add_argument("--max-points", type=int, default=None, metavar="N",
+                   help="--adaptive: most frequency points")
     p.add_argument("--amplitude", type=float, default=0.01, metavar="PU",
                    help="tone amplitude, pu of rated voltage (default 0.01)")
     p.add_argument("--settle", type=float, default=None, metavar="S",
@@ -96,13 +113,15 @@ def run(args) -> int:
     if args.noise < 0:
         raise InputError(f"--noise must be >= 0, got {args.noise}")
     part = partial_path(out)
-    if args.resume and out.exists() and not part.exists() and not args.force:
+    # an adaptive sweep keeps one checkpoint per round (OUT.r0.partial.jsonl, ...)
+    has_part = part.exists() or (args.adaptive and _round_checkpoint(part, 0).exists())
+    if args.resume and out.exists() and not has_part and not args.force:
         raise InputError(f"--resume: {out} is complete (no checkpoint {part} left); use "
                          "--force to sweep again")
-    if out.exists() and not (args.force or (args.resume and part.exists())):
+    if out.exists() and not (args.force or (args.resume and has_part)):
         raise InputError(f"--out {out}: file exists (use --resume to continue its sweep or "
                          "--force to overwrite it)")
-    if args.resume and not part.exists() and not args.force:
+    if args.resume and not has_part and not args.force:
         raise InputError(f"--resume: no checkpoint {part} to resume")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
@@ -111,18 +130,45 @@ def run(args) -> int:
     if args.scheduler and args.executor != "dask":
         raise InputError("--scheduler needs --executor dask")
 
+    adaptive_only = {"--tol-sigma": args.tol_sigma, "--tol-omega": args.tol_omega,
+                     "--max-points": args.max_points}
+    if not args.adaptive:
+        for name, value in adaptive_only.items():
+            if value is not None:
+                raise InputError(f"{name} needs --adaptive")
+    elif args.plan is not None or args.freqs is not None:
+        raise InputError("--adaptive starts from a uniform plan: use --df/--fmin/--fmax, "
+                         "not --plan or --freqs")
+
     from .rig import as_rig
 
     rig = as_rig(args.scenario, tuple(args.overrides))
-    plan = _plan_from(args, rig.f1_hz)
+    common = dict(amplitude=args.amplitude, settle_s=args.settle, workers=args.workers,
+                  executor=args.executor, scheduler=args.scheduler, noise=args.noise,
+                  seed=args.seed or 0, mirror=not args.no_mirror,
+                  multitone=not args.no_multitone, adaptive_step=not args.no_adaptive_step,
+                  resume=args.resume, quiet=args.quiet)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        resp = run_sweep(rig, plan, amplitude=args.amplitude, settle_s=args.settle,
-                         workers=args.workers, executor=args.executor,
-                         scheduler=args.scheduler, noise=args.noise, seed=args.seed or 0,
-                         mirror=not args.no_mirror, multitone=not args.no_multitone,
-                         adaptive_step=not args.no_adaptive_step, checkpoint=part,
-                         resume=args.resume, quiet=args.quiet)
+        if args.adaptive:
+            from .adaptive import (
+                DEFAULT_DF0_HZ,
+                DEFAULT_TOL_OMEGA,
+                DEFAULT_TOL_SIGMA,
+                adaptive_sweep,
+            )
+
+            resp = adaptive_sweep(
+                rig, tol_sigma=args.tol_sigma if args.tol_sigma is not None
+                else DEFAULT_TOL_SIGMA,
+                tol_omega=args.tol_omega if args.tol_omega is not None else DEFAULT_TOL_OMEGA,
+                max_points=args.max_points, df0_hz=args.df or DEFAULT_DF0_HZ,
+                fmin_hz=args.fmin if args.fmin is not None else "-1000",
+                fmax_hz=args.fmax if args.fmax is not None else "1000",
+                checkpoint_prefix=part.with_suffix("").with_suffix(""), **common)
+        else:
+            plan = _plan_from(args, rig.f1_hz)
+            resp = run_sweep(rig, plan, checkpoint=part, **common)
     for w in caught:
         print(f"apsam sweep: warning: {w.message}", file=sys.stderr)
     meta = dict(resp.meta)
@@ -136,10 +182,20 @@ def run(args) -> int:
               file=sys.stderr)
     if not failed:
         part.unlink(missing_ok=True)
+        if args.adaptive:
+            for r in range(len(meta["adaptive"]["history"])):
+                _round_checkpoint(part, r).unlink(missing_ok=True)
     if args.json:
         print(json.dumps({"out": str(out), "n": len(resp), "failed": failed,
                           "runs": meta["runs"]}))
     elif not args.quiet:
         print(f"apsam sweep: {len(resp)} frequencies -> {out} "
               f"({meta['runs']['n_runs']} runs)", file=sys.stderr)
+    if args.adaptive and not meta["adaptive"]["converged"]:
+        return 1
     return 1 if failed else 0
+
+
+def _round_checkpoint(part: Path, rnd: int) -> Path:
+    """Checkpoint of round ``rnd`` of an adaptive sweep (see :func:`adaptive_sweep`)."""
+    return Path(f"{part.with_suffix('').with_suffix('')}.r{rnd}.partial.jsonl")
