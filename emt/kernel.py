@@ -73,6 +73,11 @@ def _apply_events(t, dt, events, k_ev, p):
     return k_ev
 
 
+# run_grid and run_device are the same RK4 loop around different right-hand sides. They are
+# written out twice on purpose: a single loop taking the right-hand side as an argument (a
+# numba first-class function) gives identical results at the same speed, but numba's cache
+# does not reuse such specialisations across processes: measured 2.9 s of recompilation in
+# every new process (every sweep worker, every CLI call) against 0.01 s for these two.
 @njit(cache=True)
 def run_grid(x0, p0, events, tones, t0, dt, n_steps, decimate, bounds,
              out_t, out_x, out_aux, status):
