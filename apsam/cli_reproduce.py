@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 
+from .cli_common import add_executor, add_workers, check_workers
 from .errors import InputError
 
 __all__ = ["register", "run"]
@@ -25,12 +26,10 @@ def register(subparsers):
                    help="output directory (default ./apsam-report)")
     p.add_argument("--quick", action="store_true",
                    help="coarser plans and fewer cases (under 2 minutes)")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="sweep processes (default: all cores)")
-    p.add_argument("--executor", choices=("local", "dask"), default="local",
-                   help="where sweep runs execute (default local processes)")
-    p.add_argument("--scheduler", default=None, metavar="ADDR",
-                   help="Dask scheduler address (with --executor dask)")
+    add_workers(p, workers_help="sweep processes (default: all cores)")
+    add_executor(p, executor_help="where sweep runs execute (default local processes)",
+                 scheduler_metavar="ADDR",
+                 scheduler_help="Dask scheduler address (with --executor dask)")
     p.add_argument("--seed-tables", dest="seed_tables", default=None, metavar="PATH",
                    help="the seed's tables (default ../shared/reference/seed_tables.json)")
     p.add_argument("--force", action="store_true", help="overwrite an existing report")
@@ -42,8 +41,7 @@ def run(args) -> int:
     from .report import check_target, write_report
     from .reproduce import StudyConfig, run_study
 
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    check_workers(args)
     if args.scheduler is not None and args.executor != "dask":
         raise InputError("--scheduler needs --executor dask")
     check_target(args.out, args.force)  # fail before the study, not after it

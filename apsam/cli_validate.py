@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 
+from .cli_common import add_scenario
 from .errors import InputError
 
 __all__ = ["register", "run"]
@@ -33,10 +34,7 @@ def register(subparsers):
         description="Run an EMT event study, fit the ringdown (matrix pencil on dq currents, "
         "V_dc and PLL frequency) and compare it with the linearised eigenvalue and, with "
         "--with-sweep, the APSAM critical pole. Poles are stationary-frame sigma + j omega.")
-    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
-                   help="built-in scenario (paper-sim, paper-hil) or a TOML file")
-    p.add_argument("--set", dest="sets", action="append", default=[], metavar="K=V",
-                   help="override a parameter before the events, e.g. rsc.kp=0.15")
+    add_scenario(p, set_help="override a parameter before the events, e.g. rsc.kp=0.15")
     p.add_argument("--event", dest="events", action="append", default=[], metavar="K=V@T",
                    help="parameter step, e.g. rsc.kp=0.1@0.2 or grid.cs=800e-6@0.8")
     p.add_argument("--disturb", default=None, metavar="MAG@T1:T2",

@@ -55,6 +55,16 @@ def _figure_and_ax(ax, figsize=(6.4, 4.0)):
     return fig, fig.add_subplot()
 
 
+def _band(freq_hz: np.ndarray, fmin_hz: float | None, fmax_hz: float | None) -> np.ndarray:
+    """Boolean mask of ``fmin_hz <= freq_hz <= fmax_hz`` (Hz; a ``None`` bound is open)."""
+    view = np.ones(freq_hz.shape, dtype=bool)
+    if fmin_hz is not None:
+        view &= freq_hz >= fmin_hz
+    if fmax_hz is not None:
+        view &= freq_hz <= fmax_hz
+    return view
+
+
 def _dt_data(data):
     """``(freq_hz, d, crossings)`` from an Assessment or a tuple."""
     if isinstance(data, Assessment):
@@ -89,11 +99,7 @@ def plot_dt_curves(data, ax=None, *, fmin_hz: float | None = None,
     """
     freq, d, crossings = _dt_data(data)
     fig, ax = _figure_and_ax(ax)
-    view = np.ones(freq.shape, dtype=bool)
-    if fmin_hz is not None:
-        view &= freq >= fmin_hz
-    if fmax_hz is not None:
-        view &= freq <= fmax_hz
+    view = _band(freq, fmin_hz, fmax_hz)
     ax.plot(freq[view], d.real[view], ".-", color=_RE_COLOR, ms=3, lw=1, label="Re D")
     ax.plot(freq[view], d.imag[view], ".-", color=_IM_COLOR, ms=3, lw=1, label="Im D")
     ax.axhline(0.0, color="0.3", lw=0.7)
@@ -139,11 +145,7 @@ def plot_trajectory(data, ax=None, *, fmin_hz: float | None = None,
     else:
         freq, d = np.asarray(data[0], dtype=float), np.asarray(data[1], dtype=complex)
     fig, ax = _figure_and_ax(ax, figsize=(5.0, 5.0))
-    view = np.ones(freq.shape, dtype=bool)
-    if fmin_hz is not None:
-        view &= freq >= fmin_hz
-    if fmax_hz is not None:
-        view &= freq <= fmax_hz
+    view = _band(freq, fmin_hz, fmax_hz)
     dv = d[view]
     ax.plot(dv.real, dv.imag, ".-", color=_RE_COLOR, ms=3, lw=1, label="D(j\u03c9)")
     if dv.size:

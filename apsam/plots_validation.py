@@ -20,20 +20,13 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .errors import InputError
+from .plots import _figure_and_ax
 
 #: Files written by :func:`save_validation_figures` (PNG).
 FIGURE_NAMES = ("validation_current", "validation_spectrum", "validation_poles")
 
 _MARKERS = {"eigen": ("o", "tab:blue"), "apsam": ("s", "tab:green"),
             "ringdown": ("x", "tab:red")}
-
-
-def _figure_and_ax(ax, figsize=(6.4, 4.0)):
-    if ax is not None:
-        return ax.figure, ax
-    fig = Figure(figsize=figsize)
-    fig.subplots_adjust(left=0.14, right=0.96, bottom=0.12, top=0.91)
-    return fig, fig.add_subplot()
 
 
 def plot_phase_current(t, i_a, *, envelope=None, window=None, t_event=None, title=None,

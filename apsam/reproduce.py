@@ -364,6 +364,24 @@ class _Runner:
         return self.sweeps[key]
 
 
+def _time_domain(r: _Runner, art, name: str, base: tuple[str, list[str]], event: str,
+                 f1_hz: float, branch: str) -> dict:
+    """EMT event study of case ``name``: scenario ``base`` (name, overrides) with the step
+    ``event``; its ringdown pole (1/s, rad/s, on ``branch`` about ``f1_hz`` Hz), window (s)
+    and excitation, or ``{"error": message}`` when the study cannot be run or fitted."""
+    from .validation import run_validation
+
+    try:
+        v = run_validation(r.scenario(*base), events=[event])
+        art["validations"][name] = v
+        return {"ringdown": pair(on_branch(complex(v.ringdown.pole.real,
+                                                   v.ringdown.pole.imag), f1_hz, branch)),
+                "window_s": [float(w) for w in v.ringdown.window],
+                "excitation": v.excitation.label, "diverged": bool(v.diverged)}
+    except InputError as exc:
+        return {"error": str(exc)}
+
+
 def _sim_plan(quick: bool):
     return "seed" if quick else FINE_PLAN
 
@@ -372,8 +390,6 @@ def section1(r: _Runner, tables, art) -> dict:
     """Simulation case: DT curves, IDTA, critical poles vs tab_omega_damp_simulation and the
     eigenvalue, the Krp step in the time domain."""
     import emt
-
-    from .validation import run_validation
 
     seed_rows = _seed_rows(tables, "tab_omega_damp_simulation")
     seed_td = seed_table(tables, "simulation_time_domain_poles") or {}
@@ -394,17 +410,8 @@ def section1(r: _Runner, tables, art) -> dict:
         ours = pole_row(a.critical_pole, f1, branch)
         seed_method = pole_row(_estimate(y, grid, "linear"), f1, branch)
         r.step(f"time-domain Krp 0.2 -> {krp} at 0.2 s")
-        td = None
-        try:
-            v = run_validation(r.scenario("paper-sim", ["rsc.kp=0.2"]),
-                               events=[f"rsc.kp={krp}@0.2"])
-            art["validations"][name] = v
-            td = {"ringdown": pair(on_branch(complex(v.ringdown.pole.real,
-                                                     v.ringdown.pole.imag), f1, branch)),
-                  "window_s": [float(w) for w in v.ringdown.window],
-                  "excitation": v.excitation.label, "diverged": bool(v.diverged)}
-        except InputError as exc:
-            td = {"error": str(exc)}
+        td = _time_domain(r, art, name, ("paper-sim", ["rsc.kp=0.2"]), f"rsc.kp={krp}@0.2",
+                          f1, branch)
         out["cases"].append({
             "krp": krp, "branch": branch, "assessment": assessment_summary(a),
             "ours": ours, "seed_method_linear": seed_method, "eigen": pair(eig),
@@ -437,11 +444,12 @@ def section2(r: _Runner, tables, art) -> dict:
             f"Krp {SIM_KRP[0]} (linearised model) on its grid", **res,
             "ratio_time": res["gnc"]["time_ms"] / res["apsam"]["time_ms"],
             "ratio_memory": res["gnc"]["peak_mib"] / res["apsam"]["peak_mib"],
-            "machine": f"{platform.platform()}, {_cpu_name()}",
+            "machine": f"{platform.platform()}, {cpu_name()}",
             "seed": seed_table(tables, "gnc_cost_comparison")}
 
 
-def _cpu_name() -> str:
+def cpu_name() -> str:
+    """The processor's model name (``/proc/cpuinfo``, else :func:`platform.processor`)."""
     try:
         with open("/proc/cpuinfo") as fh:
             for line in fh:
@@ -455,8 +463,6 @@ def _cpu_name() -> str:
 def section3(r: _Runner, tables, art) -> dict:
     """HIL-like case: IDTA and critical poles vs tab_omega_damp, the Cs step."""
     import emt
-
-    from .validation import run_validation
 
     seed_rows = _seed_rows(tables, "tab_omega_damp")
     seed_wave = seed_table(tables, "experiment_waveform_poles") or {}
@@ -476,16 +482,8 @@ def section3(r: _Runner, tables, art) -> dict:
         td = None
         if cs != 1000.0:
             r.step(f"time-domain Cs 1000 -> {cs:g} uF at 0.8 s")
-            try:
-                v = run_validation(r.scenario("paper-hil", ["grid.cs=0.001"]),
-                                   events=[f"grid.cs={cs * 1e-6!r}@0.8"])
-                art["validations"][name] = v
-                td = {"ringdown": pair(on_branch(complex(v.ringdown.pole.real,
-                                                         v.ringdown.pole.imag), f1, branch)),
-                      "window_s": [float(w) for w in v.ringdown.window],
-                      "excitation": v.excitation.label, "diverged": bool(v.diverged)}
-            except InputError as exc:
-                td = {"error": str(exc)}
+            td = _time_domain(r, art, name, ("paper-hil", ["grid.cs=0.001"]),
+                              f"grid.cs={cs * 1e-6!r}@0.8", f1, branch)
         out["cases"].append({
             "cs_uf": cs, "branch": branch, "assessment": assessment_summary(a),
             "ours": pole_row(a.critical_pole, f1, branch),
@@ -702,7 +700,7 @@ def run_study(config: StudyConfig = StudyConfig(),
         "seed_tables": tables_path, "seed_source": None if tables is None
         else tables.get("source"),
         "python": platform.python_version(), "numpy": np.__version__,
-        "machine": f"{platform.platform()}, {_cpu_name()}"}}
+        "machine": f"{platform.platform()}, {cpu_name()}"}}
     section_s = {}
     for key, title, fn in SECTIONS:
         t = time.perf_counter()
@@ -717,6 +715,6 @@ def run_study(config: StudyConfig = StudyConfig(),
 
 
 __all__ = ["FINE_PLAN", "SECTIONS", "Study", "StudyConfig", "apsam_criterion", "branch_of",
-           "burden_frequencies", "eigen_zero", "find_seed_tables", "gnc_criterion",
+           "burden_frequencies", "cpu_name", "eigen_zero", "find_seed_tables", "gnc_criterion",
            "load_seed_tables", "mean_abs_errors", "on_branch", "pair", "run_study",
            "subsample_dense", "time_and_memory"]

@@ -199,3 +199,30 @@ def place_critical_zero(device: StateSpaceDQ, f1_hz: float, r_ohm: float, l_h: f
             hi = mid
     dev = device.scaled(0.5 * (lo + hi))
     return dev, complex(closed_loop_zeros_msd(dev, f1_hz, r_ohm, l_h, c_f)[0])
+
+
+def sweep_frequencies(kind: float | str, f1_hz: float, c_f: float | None = None) -> np.ndarray:
+    """Frequencies (Hz) of a synthetic sweep over (-1000, 1000) Hz, leaving out the points
+    where ``Y_DFIG`` or ``Z_grid`` is singular on the axis.
+
+    Parameters
+    ----------
+    kind : float or "seed"
+        Uniform spacing (Hz) from -1000 to 1000 Hz, or ``"seed"``: a seed-like plan, 1 Hz
+        in [0, 100) Hz and 10 Hz elsewhere.
+    f1_hz : float
+        Fundamental (Hz): left out (a real dq mode of the device sits there).
+    c_f : float, optional
+        Series capacitance of the grid (F); when given, 0 Hz and ``2 f1_hz`` (the
+        capacitor's axis poles) are left out too.
+    """
+    if kind == "seed":
+        f = np.concatenate([np.arange(-1000.0, 0.0, 10.0), np.arange(0.0, 100.0, 1.0),
+                            np.arange(100.0, 1000.5, 10.0)])
+    else:
+        f = np.arange(-1000.0, 1000.0 + kind / 2, kind)
+    # exact-zero tests with a 1e-9 Hz margin: the grids above hold f1 and 2 f1 to rounding
+    keep = np.abs(f - f1_hz) > 1e-9
+    if c_f is not None:
+        keep &= (np.abs(f) > 1e-9) & (np.abs(f - 2 * f1_hz) > 1e-9)
+    return f[keep]

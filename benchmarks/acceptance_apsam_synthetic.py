@@ -29,18 +29,6 @@ from apsam.response import FrequencyResponse
 F1, R, L = 50.0, 0.05, 1e-3
 
 
-def plan(kind, c_f):
-    if kind == "seed":
-        f = np.concatenate([np.arange(-1000.0, 0.0, 10.0), np.arange(0.0, 100.0, 1.0),
-                            np.arange(100.0, 1000.5, 10.0)])
-    else:
-        f = np.arange(-1000.0, 1000.0 + kind / 2, kind)
-    keep = np.abs(f - F1) > 1e-9
-    if c_f is not None:
-        keep &= (np.abs(f) > 1e-9) & (np.abs(f - 2 * F1) > 1e-9)
-    return f[keep]
-
-
 def outcome(a, truth):
     if a.resolved:
         return "right" if a.rhp_zeros == truth else "WRONG"
@@ -69,9 +57,10 @@ def main(n_seeds: int = 15) -> int:
                 dom = sep > 2 * np.pi * 5 and abs(z0.imag / (2 * np.pi) - F1) > 3
                 key = "domain" if dom else "outside"
                 for kind in (0.5, 1.0, 2.0, "seed"):
-                    a = assess(sy.admittance_response(dev, plan(kind, c_f), F1), grid)
+                    f = sy.sweep_frequencies(kind, F1, c_f)
+                    a = assess(sy.admittance_response(dev, f, F1), grid)
                     tally.setdefault((key, kind), Counter())[outcome(a, truth)] += 1
-                f = plan(1.0, c_f)
+                f = sy.sweep_frequencies(1.0, F1, c_f)
                 y = sy.admittance_msd(dev, f, F1)
                 rng = np.random.default_rng(100 + seed)
                 for rel in (1e-3, 1e-2):

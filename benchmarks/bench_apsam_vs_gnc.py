@@ -27,19 +27,9 @@ from apsam import synthetic as sy
 from apsam.determinant import determinant_from_matrices
 from apsam.gnc import gnc
 from apsam.grid import SeriesRLC
+from apsam.reproduce import cpu_name
 
 F1 = 50.0
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown cpu"
 
 
 def make_data(n: int = 5000):

@@ -13,9 +13,10 @@ Public API (used by :mod:`sweep` and the command line)::
     grid_impedance(scenario) -> apsam.grid.SeriesRLC
     ParameterStep, VoltageDip, parse_event
     parse_freqs(spec) -> ndarray (Hz; "5,55.5,-300" or "start:stop:step", exact decimals)
+    parse_freqs_exact(spec) -> list[Fraction] (the same frequencies, exact)
 """
 
-import importlib
+from apsam.lazy import lazy_exports
 
 #: Public name -> submodule defining it. Imported on first use (PEP 562), so that
 #: ``apsam --help`` or ``apsam assess`` do not pay for numba and scipy.optimize.
@@ -29,20 +30,9 @@ _EXPORTS = {
     "Scenario": "scenario", "list_scenarios": "scenario", "load_scenario": "scenario",
     "DeviceRun": "simulation", "SimResult": "simulation", "simulate": "simulation",
     "simulate_device": "simulation",
-    "parse_freqs": "freqs",
+    "parse_freqs": "freqs", "parse_freqs_exact": "freqs",
 }
 
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'emt' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from apsam.cli_common import add_scenario
 from apsam.errors import InputError
 
 from .freqs import parse_freqs
@@ -28,10 +29,7 @@ __all__ = ["parse_freqs", "register"]
 
 
 def _common(parser):
-    parser.add_argument("--scenario", required=True, metavar="NAME|FILE",
-                        help="built-in scenario (paper-sim, paper-hil) or a TOML file")
-    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="K=V",
-                        help="override a parameter, e.g. --set rsc.kp=0.1 (repeatable)")
+    add_scenario(parser, set_help="override a parameter, e.g. --set rsc.kp=0.1 (repeatable)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--force", action="store_true", help="overwrite existing outputs")
 

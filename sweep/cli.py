@@ -26,6 +26,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from apsam.cli_common import add_executor, add_scenario, add_workers, check_executor
 from apsam.errors import InputError
 from apsam.io import write_response
 
@@ -41,10 +42,8 @@ def register(subparsers) -> None:
         description="Virtual frequency sweep of the DFIG alone against an ideal source at "
         "its grid-connected operating point: two injections per frequency, "
         "Y = [I1 I2][U1 U2]^-1 (seed eq. TF_obtain), written as CSV/NPZ.")
-    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
-                   help="built-in scenario (paper-sim, paper-hil) or a TOML file")
-    p.add_argument("--set", action="append", default=[], metavar="k=v", dest="overrides",
-                   help="override a scenario parameter, group.field=value (repeatable)")
+    add_scenario(p, set_dest="overrides", set_metavar="k=v",
+                 set_help="override a scenario parameter, group.field=value (repeatable)")
     plan = p.add_mutually_exclusive_group()
     plan.add_argument("--plan", choices=("seed",), help="the seed's plan over (-1000, 1000) "
                       "Hz: 1 Hz in (0, 100), 5 Hz to +-200, 10 Hz beyond (default)")
@@ -70,10 +69,8 @@ def register(subparsers) -> None:
                    help="tone amplitude, pu of rated voltage (default 0.01)")
     p.add_argument("--settle", type=float, default=None, metavar="S",
                    help="settling time before the FFT window, s (default: the device's)")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="local processes (default: all cores)")
-    p.add_argument("--executor", choices=("local", "dask"), default="local")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
+    add_workers(p, workers_help="local processes (default: all cores)")
+    add_executor(p)
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted sweep from OUT.partial.jsonl")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out")
@@ -123,12 +120,7 @@ def run(args) -> int:
                          "--force to overwrite it)")
     if args.resume and not has_part and not args.force:
         raise InputError(f"--resume: no checkpoint {part} to resume")
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers}")
-    if args.executor == "dask" and not args.scheduler:
-        raise InputError("--executor dask needs --scheduler ADDRESS")
-    if args.scheduler and args.executor != "dask":
-        raise InputError("--scheduler needs --executor dask")
+    check_executor(args)
 
     adaptive_only = {"--tol-sigma": args.tol_sigma, "--tol-omega": args.tol_omega,
                      "--max-points": args.max_points}

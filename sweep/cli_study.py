@@ -20,6 +20,7 @@ import json
 import sys
 from pathlib import Path
 
+from apsam.cli_common import add_executor, add_scenario, add_workers, check_executor
 from apsam.errors import InputError
 
 from .adaptive import DEFAULT_TOL_OMEGA, DEFAULT_TOL_SIGMA
@@ -32,10 +33,8 @@ def register(subparsers) -> None:
         description="Parameter study: for each point of the grid of --grid-param values, an "
         "adaptive virtual frequency sweep and an APSAM assessment (and with --truth the "
         "linearised eigenvalue); CSV, JSON and stability-map figures in --out DIR.")
-    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
-                   help="built-in scenario (paper-sim, paper-hil) or a TOML file")
-    p.add_argument("--set", action="append", default=[], metavar="k=v", dest="overrides",
-                   help="base override group.field=value (repeatable)")
+    add_scenario(p, set_dest="overrides", set_metavar="k=v",
+                 set_help="base override group.field=value (repeatable)")
     p.add_argument("--grid-param", action="append", default=[], metavar="k=SPEC",
                    dest="grid_params", required=True,
                    help="grid axis: group.field=a:b:step or group.field=v1,v2,... "
@@ -48,10 +47,8 @@ def register(subparsers) -> None:
                    help="most frequency points per sweep")
     p.add_argument("--truth", action="store_true",
                    help="compare with the linearised closed-loop eigenvalues")
-    p.add_argument("--executor", choices=("local", "dask"), default="local")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="local processes, one point each (default: all cores)")
+    add_executor(p)
+    add_workers(p, workers_help="local processes, one point each (default: all cores)")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted study from DIR/study.partial.jsonl")
     p.add_argument("--no-plots", action="store_true", help="no figures")
@@ -67,12 +64,7 @@ def run(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: not a directory")
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers}")
-    if args.executor == "dask" and not args.scheduler:
-        raise InputError("--executor dask needs --scheduler ADDRESS")
-    if args.scheduler and args.executor != "dask":
-        raise InputError("--scheduler needs --executor dask")
+    check_executor(args)
     if not (args.tol_sigma > 0 and args.tol_omega > 0):
         raise InputError("--tol-sigma and --tol-omega must be > 0")
     if (out / CSV_NAME).exists() and not args.resume:

@@ -19,6 +19,7 @@ import os
 import time
 import traceback
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 
 from apsam.errors import InputError
 
@@ -140,7 +141,23 @@ def _run_pool(rig: Rig, specs: list[RunSpec], workers: int) -> Iterator[dict]:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_dask(rig: Rig, specs: list[RunSpec], scheduler) -> Iterator[dict]:
+@contextmanager
+def dask_client(scheduler):
+    """Context manager yielding a Dask client for ``scheduler``.
+
+    Parameters
+    ----------
+    scheduler : str or distributed.Client
+        Scheduler address (``tcp://host:port``), connected to for the ``with`` block and
+        closed after it (waiting at most :data:`CONNECT_TIMEOUT_S` s), or a connected
+        client, yielded as it is and left open.
+
+    Raises
+    ------
+    InputError
+        Without the ``distributed`` package, without an address, or when the scheduler
+        cannot be reached.
+    """
     try:
         import distributed
     except ImportError:
@@ -154,6 +171,16 @@ def _run_dask(rig: Rig, specs: list[RunSpec], scheduler) -> Iterator[dict]:
     except (OSError, TimeoutError) as exc:
         raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
     try:
+        yield client
+    finally:
+        if own:
+            client.close()
+
+
+def _run_dask(rig: Rig, specs: list[RunSpec], scheduler) -> Iterator[dict]:
+    with dask_client(scheduler) as client:
+        import distributed
+
         rig_f = client.scatter(rig, broadcast=True)
         client.run(_warm_up, rig)
         futures = {}
@@ -176,9 +203,6 @@ def _run_dask(rig: Rig, specs: list[RunSpec], scheduler) -> Iterator[dict]:
                 ac.add(new)
             else:
                 yield _failure(spec, errors)
-    finally:
-        if own:
-            client.close()
 
 
 def execute(rig: Rig, specs: Iterable[RunSpec], *, workers: int | None = None,

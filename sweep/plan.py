@@ -25,6 +25,8 @@ from collections.abc import Iterable
 from fractions import Fraction
 
 from apsam.errors import InputError
+from emt.freqs import parse_freqs_exact as parse_freqs
+from emt.freqs import to_fraction
 
 #: The seed plan as (start, stop, step) bands in Hz, both ends included. 1 Hz in (0, 100) Hz
 #: where the DFIG's sub- and super-synchronous modes live (the seed asks for "as dense as
@@ -44,62 +46,6 @@ SEED_BANDS = (
 #: Reason recorded for a frequency left out of a plan.
 REASON_F1 = "fp = f1: the tone would be the operating point itself and its coupled frequency " \
     "2 f1 - fp = f1 the same tone, so the two injections are not independent"
-
-
-def to_fraction(text, what: str = "frequency") -> Fraction:
-    """An exact decimal from a string, int or Fraction (floats go through their repr).
-
-    Raises
-    ------
-    InputError
-        When ``text`` is not a finite decimal number, naming ``what``.
-    """
-    if isinstance(text, Fraction):
-        return text
-    if isinstance(text, int):
-        return Fraction(text)
-    s = repr(text) if isinstance(text, float) else str(text).strip()
-    try:
-        value = Fraction(s)
-    except (ValueError, ZeroDivisionError):
-        raise InputError(f"{what} {s!r} is not a decimal number") from None
-    return value
-
-
-def parse_freqs(spec: str) -> list[Fraction]:
-    """Frequencies (Hz, exact) from ``"5,55.5,-300"`` or ``"start:stop:step"``.
-
-    A range includes both ends when ``stop - start`` is a whole number of steps; items of a
-    comma list may themselves be ranges (``"-10:10:1,200,300"``).
-
-    Raises
-    ------
-    InputError
-        On an empty spec, a non-number, a zero or wrongly signed step, naming the item.
-    """
-    text = str(spec).strip()
-    if not text:
-        raise InputError("--freqs: empty frequency list")
-    out: list[Fraction] = []
-    for item in text.split(","):
-        item = item.strip()
-        if not item:
-            raise InputError(f"--freqs {spec!r}: empty item")
-        if ":" in item:
-            parts = item.split(":")
-            if len(parts) != 3:
-                raise InputError(f"--freqs item {item!r}: a range is start:stop:step")
-            start, stop, step = (to_fraction(p, f"--freqs item {item!r}:") for p in parts)
-            if step == 0 or (stop - start) * step < 0:
-                raise InputError(f"--freqs item {item!r}: step must be non-zero and go from "
-                                 "start towards stop")
-            count = math.floor((stop - start) / step)
-            if count > 1_000_000:
-                raise InputError(f"--freqs item {item!r}: more than a million frequencies")
-            out.extend(start + k * step for k in range(count + 1))
-        else:
-            out.append(to_fraction(item, "--freqs item"))
-    return out
 
 
 def frac_gcd(values: Iterable[Fraction]) -> Fraction:

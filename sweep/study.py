@@ -261,21 +261,11 @@ def _run_local(tasks, workers: int):
 
 
 def _run_dask(tasks, scheduler):
-    try:
-        import distributed
-    except ImportError:
-        raise InputError("--executor dask needs the 'distributed' package "
-                         "(pip install 'apsam[dask]')") from None
-    from .executor import CONNECT_TIMEOUT_S
+    from .executor import dask_client
 
-    own = not isinstance(scheduler, distributed.Client)
-    if own and not scheduler:
-        raise InputError("--executor dask needs --scheduler ADDRESS")
-    try:
-        client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT_S) if own else scheduler
-    except (OSError, TimeoutError) as exc:
-        raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
-    try:
+    with dask_client(scheduler) as client:
+        import distributed
+
         futures = {client.submit(study_point, *t, pure=False): t for t in tasks}
         for fut in distributed.as_completed(list(futures)):
             t = futures[fut]
@@ -284,9 +274,6 @@ def _run_dask(tasks, scheduler):
             except Exception as exc:  # a lost worker: report the point
                 yield {"index": t[0], "overrides": list(t[2]), "status": "failed",
                        "error": f"{type(exc).__name__}: {exc}"}
-    finally:
-        if own:
-            client.close()
 
 
 def run_study(scenario: str, axes: Sequence[tuple[str, Sequence[str]]], out_dir, *,

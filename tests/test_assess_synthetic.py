@@ -33,19 +33,6 @@ R, L, C = 0.05, 1e-3, 2e-3
 SEPARATION_HZ = 8.0
 
 
-def plan(kind, c_f):
-    """Sweep frequencies (Hz) leaving out f1 and, with C, 0 Hz and 2 f1."""
-    if kind == "seed":
-        f = np.concatenate([np.arange(-1000.0, 0.0, 10.0), np.arange(0.0, 100.0, 1.0),
-                            np.arange(100.0, 1000.5, 10.0)])
-    else:
-        f = np.arange(-1000.0, 1000.0 + kind / 2, kind)
-    keep = np.abs(f - F1) > 1e-9
-    if c_f is not None:
-        keep &= (np.abs(f) > 1e-9) & (np.abs(f - 2 * F1) > 1e-9)
-    return f[keep]
-
-
 def truth(dev, c_f):
     return int(np.sum(sy.closed_loop_zeros_msd(dev, F1, R, L, c_f).real > 0))
 
@@ -87,8 +74,8 @@ def cases():
 def run(dev, c_f, kind, **kw):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return assess(sy.admittance_response(dev, plan(kind, c_f), F1), SeriesRLC(R, L, c_f),
-                      **kw)
+        f = sy.sweep_frequencies(kind, F1, c_f)
+        return assess(sy.admittance_response(dev, f, F1), SeriesRLC(R, L, c_f), **kw)
 
 
 def test_there_are_enough_cases():
@@ -134,7 +121,7 @@ def test_two_hz_is_right_or_unresolved():
 def test_noisy_data_are_right_or_flagged(declared):
     rng = np.random.default_rng(7)
     for label, dev, c_f, _, _ in cases()[::3]:
-        f = plan(1.0, c_f)
+        f = sy.sweep_frequencies(1.0, F1, c_f)
         y = sy.admittance_msd(dev, f, F1)
         noise = (rng.standard_normal(y.shape) + 1j * rng.standard_normal(y.shape)) / np.sqrt(2)
         noisy = FrequencyResponse(f, y * (1 + 1e-3 * noise), F1)  # 0.1 % relative on Y
@@ -178,7 +165,7 @@ def exact_device():
 
 def test_impedance_input_gives_the_same_assessment():
     dev = exact_device()
-    y = sy.admittance_response(dev, plan(1.0, None), F1)
+    y = sy.admittance_response(dev, sy.sweep_frequencies(1.0, F1), F1)
     grid = SeriesRLC(R, L)
     a = assess(y, grid)
     b = assess(y.inverted(), grid)
@@ -213,7 +200,7 @@ def test_bad_input_raises_input_error():
     y = sy.admittance_response(dev, np.arange(-5.0, 5.0, 1.0), F1)
     with pytest.raises(InputError, match="usable samples"):
         assess(y, SeriesRLC(R, L), complete_mirror=False)
-    big = sy.admittance_response(dev, plan(1.0, None), F1)
+    big = sy.admittance_response(dev, sy.sweep_frequencies(1.0, F1), F1)
     with pytest.raises(InputError, match="form"):
         assess(big, SeriesRLC(R, L), form="hybrid")
     with pytest.raises(InputError, match="noise_rel"):
