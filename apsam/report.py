@@ -386,9 +386,14 @@ def _s7(res, figs) -> list[str]:
             "count is not always: `det(I + Z_DFIG Y_grid) = det(Y_DFIG + Y_grid) / "
             "det(Y_DFIG)`, so RHP zeros of `det Y_DFIG` become RHP poles of the impedance-form "
             "D; the seed's eq. `im_ad_eq` equates the zero-minus-pole counts, which is the "
-            "number of closed-loop RHP poles only when Y_DFIG has no RHP zeros. Where the "
-            "impedance-form winding is negative, our assessment reports it (see its warnings "
-            "in results.json) instead of a verdict.", ""]
+            "number of closed-loop RHP poles only when Y_DFIG has no RHP zeros. Our "
+            "assessment therefore counts the impedance form on `det(Y_DFIG + Y_grid)` (the "
+            "same path) and says how many RHP poles of `Z_DFIG` it added back:", ""]
+    for c in s["cases"]:
+        notes = [w for w in c["impedance"]["assessment"].get("warnings", [])
+                 if "Z_DFIG" in w] or ["no correction was needed"]
+        out += [f"- Krp {c['krp']}: " + " ".join(notes)]
+    out += [""]
     for c in s["cases"]:
         out += _img(figs, f"form-impedance-krp{c['krp']}", f"IDTA, impedance form, Krp "
                     f"{c['krp']}")
