@@ -137,9 +137,11 @@ class Assessment:
     Attributes
     ----------
     stable : bool
-        Verdict from the IDTA (last crossing inside the stable region, and no RHP zero).
+        True only when the data resolve the winding (``resolved``) and it counts no RHP
+        zero: an unresolved result is never reported stable, even when ``rhp_zeros`` is 0.
     rhp_zeros : int
-        Net clockwise encirclements of the origin by D(jw).
+        Net clockwise encirclements of the origin by D(jw) (the best reading of the data;
+        trust it only with ``resolved``).
     resolved : bool
         False where the data cannot support the verdict (see ``unresolved``, ``warnings``).
     warnings : list of str
