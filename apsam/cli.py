@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from .errors import InputError
@@ -32,7 +33,15 @@ SUBCOMMAND_MODULES = (
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error message (exit 2) instead of usage + message."""
+    """argparse with a one-line error message (exit 2) instead of usage + message, and
+    negative numbers in exponent form (``--l -2e-3``, ``--fmin -1e3``) taken as values:
+    argparse's own pattern has no exponent, so they were read as unknown options."""
+
+    _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self._NEGATIVE_NUMBER
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")

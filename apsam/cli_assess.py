@@ -28,7 +28,6 @@ import argparse
 import importlib
 import json
 import math
-import re
 import warnings
 from importlib import resources
 from pathlib import Path
@@ -85,9 +84,6 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="DIR", help="write the figures (PNG and SVG) into DIR")
     p.add_argument("--force", action="store_true", help="with --plot: overwrite figures")
-    # argparse takes "-2e-3" for an option (its negative-number pattern has no exponent), so
-    # "--l -2e-3" would fail with "expected one argument" instead of naming the bad value
-    p._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
     p.set_defaults(func=run)
     return p
 
