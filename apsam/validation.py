@@ -538,10 +538,11 @@ def result_spectrum(result) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rated_current_peak(params) -> float:
-    """Peak phase current at rated power and voltage, ``2 S / (3 V_peak)`` (A), the
-    current base of the scenario files (``V_peak = V_ll sqrt(2/3)``)."""
-    v_peak = params.machine.v_rated_v * math.sqrt(2.0 / 3.0)
-    return 2.0 * params.machine.s_rated_va / (3.0 * v_peak)
+    """Peak phase current at rated power and voltage (A): the machine's current base,
+    :func:`emt.packing.bases`."""
+    from emt.packing import bases
+
+    return bases(params).i_peak
 
 
 def _events_end(events) -> float:

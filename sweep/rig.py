@@ -102,6 +102,7 @@ def emt_rig(scenario, overrides: Sequence[str] = ()) -> Rig:
     to every run. Nothing of the linearisation is used.
     """
     import emt
+    from emt.packing import bases
 
     if isinstance(scenario, (str, Path)):
         scenario = emt.load_scenario(str(scenario), overrides=tuple(overrides))
@@ -109,7 +110,7 @@ def emt_rig(scenario, overrides: Sequence[str] = ()) -> Rig:
         scenario = scenario.with_overrides(overrides)
     params = scenario.params
     f1 = float(params.machine.f_rated_hz)
-    v_base = float(params.machine.v_rated_v) * float(np.sqrt(2.0 / 3.0))
+    v_base = bases(params).v_peak
     dt = float(params.solver.dt_s)
     op = emt.operating_point(scenario)
     meta = {"device": "emt", **scenario.meta()}
