@@ -26,12 +26,13 @@ absolute value); the run stops and ``status`` = ``[steps_done, state_index, t_st
 from __future__ import annotations
 
 import hashlib
+import math
 from pathlib import Path
 
 import numpy as np
 from numba import njit
 
-from .model import N_AUX, N_STATES, rhs_device, rhs_grid
+from .model import N_AUX, N_STATES, P_W1, rhs_device_at, rhs_grid, source_fundamental
 
 
 def _drop_stale_cache():
@@ -159,10 +160,51 @@ def run_grid(x0, p0, events, tones, t0, dt, n_steps, decimate, bounds,
     return row
 
 
+#: Steps between exact re-evaluations (cos, sin) of the rotating tone phasors of
+#: :func:`run_device`. Each complex multiply adds ~1e-16 relative error to a phasor's
+#: magnitude and phase; 4096 steps keep the drift below 1e-12 of the tone (far below the
+#: 1e-6 of ||Y|| the sweep is held to, see tests/test_sweep_kernel.py).
+RENORM_STEPS = 4096
+
+
+@njit(cache=True)
+def _phasors_at(tones, w1, t, zr, zi, wdq):
+    """Exact dq-frame tone phasors ``a exp(j (2 pi f - w1) t)`` at time ``t`` (V)."""
+    for k in range(tones.shape[0]):
+        ang = wdq[k] * t
+        c = math.cos(ang)
+        s = math.sin(ang)
+        zr[k] = tones[k, 1] * c - tones[k, 2] * s
+        zi[k] = tones[k, 1] * s + tones[k, 2] * c
+
+
+@njit(cache=True)
+def _advance(zr, zi, hr, hi):
+    """Rotate every phasor by its half-step rotation ``h`` (in place); return the sum."""
+    sr = 0.0
+    si = 0.0
+    for k in range(zr.shape[0]):
+        a = zr[k] * hr[k] - zi[k] * hi[k]
+        b = zr[k] * hi[k] + zi[k] * hr[k]
+        zr[k] = a
+        zi[k] = b
+        sr += a
+        si += b
+    return sr, si
+
+
 @njit(cache=True)
 def run_device(x0, p0, events, tones, t0, dt, n_steps, decimate, bounds,
                out_t, out_x, out_aux, status):
-    """Integrate the device rig (DFIG against an ideal source); as :func:`run_grid`."""
+    """Integrate the device rig (DFIG against an ideal source); as :func:`run_grid`.
+
+    The tones are rotating phasors, not a cos and a sin per tone and RK4 stage: the
+    stage times of a step are ``t, t + dt/2, t + dt/2, t + dt``, so each tone's phasor is
+    advanced twice per step by its half-step rotation ``exp(j w dt/2)`` (two complex
+    multiplies) and re-evaluated exactly every :data:`RENORM_STEPS` steps (module
+    docstring of :data:`RENORM_STEPS`). Agrees with :func:`emt.model.rhs_device` to
+    round-off.
+    """
     n = x0.shape[0]
     p = p0.copy()
     x = x0.copy()
@@ -172,8 +214,27 @@ def run_device(x0, p0, events, tones, t0, dt, n_steps, decimate, bounds,
     k3 = np.empty(n)
     k4 = np.empty(n)
     aux = np.empty(out_aux.shape[1])
+    nt = tones.shape[0]
+    w1 = p[P_W1]
+    wdq = np.empty(nt)
+    hr = np.empty(nt)
+    hi = np.empty(nt)
+    zr = np.empty(nt)
+    zi = np.empty(nt)
+    for k in range(nt):
+        wdq[k] = 2.0 * math.pi * tones[k, 0] - w1
+        hr[k] = math.cos(0.5 * dt * wdq[k])
+        hi[k] = math.sin(0.5 * dt * wdq[k])
+    h2 = 0.5 * dt
     k_ev = _apply_events(t0, dt, events, 0, p)
-    rhs_device(t0, x, p, tones, k1, aux)
+    _phasors_at(tones, w1, t0, zr, zi, wdq)
+    tr = 0.0
+    ti = 0.0
+    for k in range(nt):
+        tr += zr[k]
+        ti += zi[k]
+    vd, vq = source_fundamental(p)
+    rhs_device_at(x, p, vd + tr, vq + ti, k1, aux)
     out_t[0] = t0
     out_x[0, :] = x
     out_aux[0, :] = aux
@@ -181,26 +242,36 @@ def run_device(x0, p0, events, tones, t0, dt, n_steps, decimate, bounds,
     status[0] = 0.0
     status[1] = -1.0
     status[2] = t0
-    h2 = 0.5 * dt
     for k in range(n_steps):
         t = t0 + k * dt
+        if k > 0 and k % RENORM_STEPS == 0:
+            _phasors_at(tones, w1, t, zr, zi, wdq)
+            tr = 0.0
+            ti = 0.0
+            for m in range(nt):
+                tr += zr[m]
+                ti += zi[m]
         k_ev = _apply_events(t, dt, events, k_ev, p)
-        rhs_device(t, x, p, tones, k1, aux)
+        vd, vq = source_fundamental(p)
+        # tr, ti: the tones at t; then at t + dt/2 and t + dt
+        rhs_device_at(x, p, vd + tr, vq + ti, k1, aux)
+        hr_, hi_ = _advance(zr, zi, hr, hi)
         for i in range(n):
             xs[i] = x[i] + h2 * k1[i]
-        rhs_device(t + h2, xs, p, tones, k2, aux)
+        rhs_device_at(xs, p, vd + hr_, vq + hi_, k2, aux)
         for i in range(n):
             xs[i] = x[i] + h2 * k2[i]
-        rhs_device(t + h2, xs, p, tones, k3, aux)
+        rhs_device_at(xs, p, vd + hr_, vq + hi_, k3, aux)
+        tr, ti = _advance(zr, zi, hr, hi)
         for i in range(n):
             xs[i] = x[i] + dt * k3[i]
-        rhs_device(t + dt, xs, p, tones, k4, aux)
+        rhs_device_at(xs, p, vd + tr, vq + ti, k4, aux)
         for i in range(n):
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         bad = _check(x, bounds)
         tn = t0 + (k + 1) * dt
         if bad >= 0 or (k + 1) % decimate == 0:
-            rhs_device(tn, x, p, tones, k1, aux)
+            rhs_device_at(x, p, vd + tr, vq + ti, k1, aux)
             out_t[row] = tn
             out_x[row, :] = x
             out_aux[row, :] = aux

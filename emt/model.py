@@ -211,10 +211,15 @@ def _dfig_part(x, p, aux):
 
 
 @njit(cache=True, inline="always")
+def source_fundamental(p):
+    """The rig's source voltage without tones (scaled fundamental), dq frame, V."""
+    return p[P_VSCALE] * p[P_VSRC_D], p[P_VSCALE] * p[P_VSRC_Q]
+
+
+@njit(cache=True, inline="always")
 def _source(t, p, tones):
     """The rig's source voltage at time ``t`` in the dq frame, V: scaled fundamental + tones."""
-    vd = p[P_VSCALE] * p[P_VSRC_D]
-    vq = p[P_VSCALE] * p[P_VSRC_Q]
+    vd, vq = source_fundamental(p)
     w1 = p[P_W1]
     for k in range(tones.shape[0]):
         # a stationary-frame tone a e^{j 2 pi f t} is a e^{j (2 pi f - w1) t} in dq
@@ -315,8 +320,19 @@ def rhs_device(t, x, p, tones, dx, aux):
     Same arguments as :func:`rhs_grid`; ``P_VSRC_*`` is the source's fundamental. The
     capacitor states are unused (their derivatives are zero).
     """
-    fs_d, fs_q, fr_d, fr_q, fc_d, fc_q = _dfig_part(x, p, aux)
     vtd, vtq = _source(t, p, tones)
+    rhs_device_at(x, p, vtd, vtq, dx, aux)
+
+
+@njit(cache=True, inline="always")
+def rhs_device_at(x, p, vtd, vtq, dx, aux):
+    """Device rig with the source voltage given: ``v_t = vtd + j vtq`` (dq frame, V).
+
+    The sweep kernel (:func:`emt.kernel.run_device`) computes the tones itself, as rotating
+    phasors (a complex multiply per tone and RK4 stage instead of a cos and a sin), and
+    passes their sum here; :func:`rhs_device` is this with :func:`_source`.
+    """
+    fs_d, fs_q, fr_d, fr_q, fc_d, fc_q = _dfig_part(x, p, aux)
     _finish(x, p, vtd, vtq, fs_d, fs_q, fr_d, fr_q, fc_d, fc_q, dx, aux)
     dx[X_VC_D] = 0.0
     dx[X_VC_Q] = 0.0
