@@ -39,11 +39,16 @@ def resolve_plan(plan, f1_hz: float) -> FrequencyPlan:
     return make_plan(list(plan), f1, "explicit")
 
 
-def _spectra_of(record: dict) -> tuple[dict, dict]:
-    bins = [Fraction(b) for b in record["bins_hz"]]
-    v = {b: complex(re, im) for b, (re, im) in zip(bins, record["v"], strict=True)}
-    i = {b: complex(re, im) for b, (re, im) in zip(bins, record["i"], strict=True)}
-    return v, i
+def _spectra_of(record: dict, spec) -> tuple[np.ndarray, np.ndarray]:
+    """A run record's spectra as arrays in the order of ``spec.bin_k`` (the checkpoint's
+    fingerprint already ties the record to this run; the bin count is checked)."""
+    v = np.array(record["v"], dtype=float)
+    i = np.array(record["i"], dtype=float)
+    n = len(spec.bin_k)
+    if v.shape != (n, 2) or i.shape != (n, 2) or len(record.get("bins_hz", ())) != n:
+        raise InputError(f"run {spec.index}: its record holds {len(v)} bins, the run "
+                         f"keeps {n}")
+    return v[:, 0] + 1j * v[:, 1], i[:, 0] + 1j * i[:, 1]
 
 
 def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
@@ -137,7 +142,7 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
         if writer is not None:
             writer.close()
 
-    spectra = {k: _spectra_of(r) for k, r in records.items()}
+    spectra = {k: _spectra_of(r, sd.runs[k]) for k, r in records.items()}
     if noise > 0:
         spectra = add_noise(spectra, float(noise), int(seed))
     ok, mat, ill = assemble(sd, spectra)

@@ -99,18 +99,25 @@ class InjectionDesign:
 class RunSpec:
     """One time-domain run of the rig.
 
+    Frequencies are exact integers on the sweep's grid ``grid_hz`` (a tone at
+    ``k * grid_hz`` Hz), so the planner and the extraction never do rational arithmetic.
+
     Parameters
     ----------
     index : int
         Position in the sweep's run list (also the checkpoint key).
-    tones_hz : tuple of Fraction
-        Injected tone frequencies, Hz (stationary frame, may be negative).
+    grid_hz : Fraction
+        The sweep's frequency grid, Hz (the plan's resolution).
+    tone_k : tuple of int
+        Injected tone frequencies in units of ``grid_hz`` (stationary frame, may be
+        negative).
     amplitudes_pu : tuple of float
         Tone magnitudes, pu of rated voltage.
     phases_rad : tuple of float
         Tone phases, rad.
-    bins_hz : tuple of Fraction
-        Frequencies whose spectra are kept (each tone and its coupled frequency), Hz.
+    bin_k : tuple of int
+        Frequencies whose spectra are kept (each tone and its coupled frequency), in units
+        of ``grid_hz``, increasing.
     window_s : Fraction
         FFT window, s.
     dt_s : float
@@ -122,14 +129,25 @@ class RunSpec:
     """
 
     index: int
-    tones_hz: tuple[Fraction, ...]
+    grid_hz: Fraction
+    tone_k: tuple[int, ...]
     amplitudes_pu: tuple[float, ...]
     phases_rad: tuple[float, ...]
-    bins_hz: tuple[Fraction, ...]
+    bin_k: tuple[int, ...]
     window_s: Fraction
     dt_s: float
     settle_s: float
     decimate: int = 1
+
+    @property
+    def tones_hz(self) -> tuple[Fraction, ...]:
+        """Injected tone frequencies, Hz (exact)."""
+        return tuple(self.grid_hz * k for k in self.tone_k)
+
+    @property
+    def bins_hz(self) -> tuple[Fraction, ...]:
+        """Kept bins, Hz (exact)."""
+        return tuple(self.grid_hz * k for k in self.bin_k)
 
     @property
     def sample_s(self) -> float:
@@ -149,7 +167,8 @@ class RunSpec:
         """JSON-ready identity of the run (checkpoint)."""
         return {
             "index": self.index,
-            "tones_hz": [str(f) for f in self.tones_hz],
+            "grid_hz": str(self.grid_hz),
+            "tone_k": list(self.tone_k),
             "amplitudes_pu": list(self.amplitudes_pu),
             "phases_rad": list(self.phases_rad),
             "window_s": str(self.window_s),
@@ -163,15 +182,20 @@ class RunSpec:
 class SweepDesign:
     """All runs of a sweep and how the plan's frequencies are read from them.
 
-    ``sources[k] = (fp_measured, run_a, run_b, mirrored)`` for plan frequency ``k``: the
-    response at plan frequency k is ``Y(fp_measured)`` from the two runs, mirrored when
-    ``mirrored`` (then ``plan.freqs[k] = 2 f1 - fp_measured``).
+    ``sources[k] = (rep_k, run_a, run_b, mirrored)`` for plan frequency ``k``: the response
+    at plan frequency k is ``Y(rep_k * grid_hz)`` from the two runs, mirrored when
+    ``mirrored`` (then ``plan.freqs[k] = 2 f1 - rep_k * grid_hz``).
     """
 
     plan: FrequencyPlan
     design: InjectionDesign
     runs: tuple[RunSpec, ...]
-    sources: tuple[tuple[Fraction, int, int, bool], ...]
+    sources: tuple[tuple[int, int, int, bool], ...]
+    grid_hz: Fraction = Fraction(1)
+
+    def source_hz(self, k: int) -> Fraction:
+        """The measured frequency (Hz, exact) of plan frequency ``k``."""
+        return self.grid_hz * self.sources[k][0]
 
     def to_meta(self) -> dict:
         dts = sorted({r.dt_s for r in self.runs})
@@ -186,58 +210,169 @@ class SweepDesign:
         }
 
 
-def _conflicts(d: Fraction, others: set[Fraction]) -> bool:
-    """True when offset ``d`` (> 0) and the set ``others`` (> 0) would put a second-order
-    product on a measured bin (module docstring): ``d`` already there, ``2 d`` there, or
-    some ``a`` with ``d - a`` or ``a + d`` there (``d = a + b``, ``b - a = d``)."""
-    if d in others or 2 * d in others:
-        return True
-    return any((d - a) in others or (a + d) in others for a in others)
+def _pack_ints(values: list[int], max_tones: int) -> list[list[int]]:
+    """First-fit of positive integer offsets (sorted, repeats allowed) into groups free of
+    second-order collisions, in exact integers.
+
+    Taken in increasing order, a new offset ``d`` is larger than every member of a group,
+    so of the collisions of the module docstring only ``d = a + b`` (members ``a, b``,
+    ``a = b`` included) and ``d`` already a member can occur: a group is its members and
+    their pairwise sums. First-fit over the groups equals filling one group at a time from
+    the sorted leftovers (an offset joins the first group it fits, and what fits a group
+    depends only on that group's smaller members). Packing is scale-invariant, so the
+    offsets are divided by their gcd first; then a compiled loop over a boolean table of
+    sums (:func:`sweep.packing.first_fit`) when the range is modest, Python sets
+    otherwise.
+    """
+    if not values:
+        return []
+    values = sorted(values)
+    if values[0] <= 0:
+        raise ValueError("offsets must be positive")
+    q = math.gcd(*values)
+    if values[-1] // q > 1 << 24:
+        return _pack_sets(values, max_tones)
+    from .packing import first_fit
+
+    arr = np.array(values, dtype=np.int64) // q
+    grp = np.empty(arr.size, dtype=np.int64)
+    n = first_fit(arr, max_tones, grp)
+    groups: list[list[int]] = [[] for _ in range(n)]
+    for v, g in zip(values, grp.tolist(), strict=True):
+        groups[g].append(v)
+    return groups
+
+
+def _pack_sets(values: list[int], max_tones: int) -> list[list[int]]:
+    rest = values
+    groups = []
+    while rest:
+        members: list[int] = []
+        sums: set[int] = set()
+        left = []
+        for d in rest:
+            if len(members) < max_tones and d not in sums and (not members or
+                                                               d > members[-1]):
+                sums.update(a + d for a in members)
+                sums.add(2 * d)
+                members.append(d)
+            else:
+                left.append(d)
+        groups.append(members)
+        rest = left
+    return groups
+
+
+def _grid(values) -> tuple[Fraction, list[int]]:
+    """The common grid (Hz) of exact decimals and each value as an integer multiple of it."""
+    g = frac_gcd(values)
+    if g == 0:
+        return Fraction(1), [0 for _ in values]
+    gn, gd = g.numerator, g.denominator
+    return g, [Fraction(v).numerator * gd // (gn * Fraction(v).denominator) for v in values]
 
 
 def pack_offsets(offsets: list[Fraction], max_tones: int) -> list[list[Fraction]]:
-    """Greedy first-fit of positive dq offsets into groups free of second-order collisions.
+    """Greedy first-fit of positive dq offsets (Hz) into groups free of second-order
+    collisions (module docstring), in increasing order, so each group spans a narrow band
+    (its runs then get a step suited to their highest tone). Exact: the offsets are put on
+    their common grid and packed as integers (:func:`_pack_ints`)."""
+    g, ks = _grid(offsets)
+    return [[g * k for k in grp] for grp in _pack_ints(ks, max_tones)]
 
-    Offsets are taken in increasing order, so each group spans a narrow band (its runs
-    then get a step suited to their highest tone).
+
+def _packed(ks: list[int], max_tones: int, memo: dict) -> list[list[int]]:
+    key = tuple(ks)
+    groups = memo.get(key)
+    if groups is None:
+        groups = memo[key] = _pack_ints(list(ks), max_tones)
+    return groups
+
+
+def merge_window_classes(classes: dict[int, list[int]], max_tones: int, settle_s: float,
+                         unit_s: Fraction) -> dict[int, list[int]]:
+    """Merge window classes so the simulated time is least (near-optimal, greedy).
+
+    Parameters
+    ----------
+    classes : dict
+        ``c -> offsets`` (integers on the plan's grid): the offsets whose runs need a
+        window of ``unit_s / c`` s. A class ``c'`` can join a class ``c`` dividing it (its
+        window is a whole multiple of the class's own).
+    max_tones : int
+    settle_s : float
+        Settling time of every run, s.
+    unit_s : Fraction
+        Window of class 1, s (the inverse of the plan's grid).
+
+    Returns
+    -------
+    dict
+        Kept class -> its offsets packed into groups (:func:`_pack_ints`).
+
+    Notes
+    -----
+    A class costs one run pair of ``settle_s + window`` per group that :func:`_pack_ints`
+    makes of it. Each offset goes to the longest-``c`` (shortest-window) kept class that
+    divides its own, the longest window (smallest ``c``) always kept. Rather than every
+    subset of the windows (each a re-pack of the whole plan), the kept set is improved
+    greedily from both ends, all windows kept (dropping the one that saves most while one
+    does) and only the longest (adding the one that saves most while one does), and the
+    cheaper result is taken; a class's packing is computed once per distinct content.
     """
-    groups: list[set[Fraction]] = []
-    for d in sorted(offsets):
-        for g in groups:
-            if len(g) < max_tones and not _conflicts(d, g):
-                g.add(d)
+    keys = sorted(classes)
+    base = keys[0]
+    memo: dict = {}
+    if any(c % base for c in keys):
+        return {c: _packed(sorted(ds), max_tones, memo) for c, ds in classes.items()}
+    by_c = {c: sorted(ds) for c, ds in classes.items()}
+
+    def homes(kept):
+        trial: dict[int, list[int]] = {}
+        for c in keys:
+            home = max(h for h in kept if c % h == 0)
+            trial.setdefault(home, []).extend(by_c[c])
+        for ds in trial.values():
+            ds.sort()
+        return trial
+
+    def lower(trial):
+        # a pack needs at least ceil(n / max_tones) groups (exact where already packed)
+        low = 0.0
+        for h, ds in trial.items():
+            g = memo.get(tuple(ds))
+            low += (len(g) if g is not None else -(-len(ds) // max_tones)) * run_s[h]
+        return low
+
+    def cost(trial):
+        return sum(len(_packed(ds, max_tones, memo)) * run_s[h] for h, ds in trial.items())
+
+    run_s = {c: settle_s + float(unit_s / c) for c in keys}
+    results = []
+    best_all = math.inf
+    # from only the longest window first: its cost bounds the other start's moves
+    for start in (frozenset([base]), frozenset(keys)):
+        kept, best = start, cost(homes(start))
+        while True:
+            moves = ([kept - {c} for c in kept if c != base]
+                     + [kept | {c} for c in keys if c not in kept])
+            trials = [(lower(t), sorted(k), t) for k in moves for t in [homes(k)]]
+            trials.sort(key=lambda x: (x[0], x[1]))
+            trial_best, trial_kept = best, None
+            for low, k, t in trials:
+                if low >= min(trial_best, best_all) - 1e-12:
+                    break
+                c = cost(t)
+                if c < trial_best - 1e-12:
+                    trial_best, trial_kept = c, frozenset(k)
+            if trial_kept is None:
                 break
-        else:
-            groups.append({d})
-    return [sorted(g) for g in groups]
-
-
-def merge_window_classes(classes: dict[Fraction, list[Fraction]], max_tones: int,
-                         settle_s: float) -> dict[Fraction, list[Fraction]]:
-    """Merge window classes (window s -> offsets) so the simulated time is least.
-
-    A class costs one run pair of ``settle_s + window`` per group that
-    :func:`pack_offsets` makes of it. Every subset of the windows (the longest always
-    kept; there are only a handful) is tried, each offset going to the shortest kept
-    window that is a whole multiple of its own.
-    """
-    windows = sorted(classes)
-    longest = windows[-1]
-    if any((longest / w).denominator != 1 for w in windows):
-        return {w: list(ds) for w, ds in classes.items()}
-    others = windows[:-1]
-    best, best_cost = None, math.inf
-    for mask in range(1 << len(others)):
-        kept = [w for k, w in enumerate(others) if mask >> k & 1] + [longest]
-        trial: dict[Fraction, list[Fraction]] = {}
-        for w, ds in classes.items():
-            home = min(v for v in kept if (v / w).denominator == 1)
-            trial.setdefault(home, []).extend(ds)
-        c = sum(len(pack_offsets(ds, max_tones)) * (settle_s + float(w))
-                for w, ds in trial.items())
-        if c < best_cost - 1e-12:
-            best, best_cost = trial, c
-    return best
+            best, kept = trial_best, trial_kept
+        results.append((best, sorted(kept)))
+        best_all = min(best_all, best)
+    _, kept = min(results)
+    out = homes(frozenset(kept))
+    return {h: _packed(sorted(ds), max_tones, memo) for h, ds in out.items()}
 
 
 def _schroeder_phases(n: int) -> list[float]:
@@ -274,74 +409,70 @@ def design_sweep(plan: FrequencyPlan, design: InjectionDesign, *, dt_s: float,
     dt_max_s : float
         The largest step the device model tolerates, s (cap of ``adaptive_step``).
     """
-    f1 = plan.f1_hz
+    grid, ks, f1k = plan.grid
+    unit = 1 / grid  # window of the plan's grid, s
     # the measured representative of each plan frequency is the member of {fp, 2 f1 - fp}
-    # above f1; its pair of runs also yields the other one
-    rep_of = {fp: (fp if fp > f1 else 2 * f1 - fp) for fp in plan.freqs}
+    # above f1; its pair of runs also yields the other one. Offsets d = rep - f1 > 0.
+    offs = [k - f1k if k > f1k else f1k - k for k in ks]
     if design.mirror:
-        offsets = sorted({rep - f1 for rep in rep_of.values()})
         # one entry per offset; every plan frequency maps onto one of them
-        jobs = [[d] for d in offsets]
+        jobs = sorted(set(offs))
     else:
         # every plan frequency gets runs of its own, even when its mirror is also planned
-        jobs = [[rep_of[fp] - f1] for fp in plan.freqs]
+        jobs = list(offs)
     if design.multitone and design.adaptive_step:
-        # pack each window class apart: tones on a 10 Hz grid then share a 0.1 s window
-        classes: dict[Fraction, list[Fraction]] = {}
-        for (d,) in jobs:
-            classes.setdefault(1 / frac_gcd([f1, f1 + d]), []).append(d)
-        classes = merge_window_classes(classes, design.max_tones, design.settle_s)
-        groups = [g for key in sorted(classes)
-                  for g in pack_offsets(classes[key], design.max_tones)]
+        # pack each window class apart: tones on a 10 Hz grid then share a 0.1 s window.
+        # Class c = gcd(f1, f1 + d) / grid: its window is unit / c.
+        classes: dict[int, list[int]] = {}
+        for d in jobs:
+            classes.setdefault(math.gcd(f1k, d), []).append(d)
+        packed = merge_window_classes(classes, design.max_tones, design.settle_s, unit)
+        groups = [grp for c in sorted(packed, reverse=True) for grp in packed[c]]
     elif design.multitone:
-        groups = pack_offsets([j[0] for j in jobs], design.max_tones)
+        groups = _pack_ints(jobs, design.max_tones)
     else:
-        groups = jobs
+        groups = [[d] for d in jobs]
     runs: list[RunSpec] = []
-    group_of_job: list[tuple[int, int]] = []
+    run_pair: dict[int, list[tuple[int, int]]] = {}
+    f_grid = float(grid)
+    f1 = float(plan.f1_hz)
     for g in groups:
         n = len(g)
         amp = design.amplitude_pu / n
-        phases = _schroeder_phases(n)
-        tones_a = tuple(f1 + d for d in g)
-        tones_b = tuple(f1 - d for d in g)
+        phases = tuple(_schroeder_phases(n))
+        tones_a = tuple(f1k + d for d in g)
+        tones_b = tuple(f1k - d for d in g)
         bins = tuple(sorted(tones_a + tones_b))
+        f_top = max(abs(bins[0]), abs(bins[-1])) * f_grid
         if design.adaptive_step:
-            window = 1 / frac_gcd([f1, *tones_a])
-            f_top = float(max(abs(b) for b in bins))
+            window = unit / math.gcd(f1k, *g)
             dt_target = min(dt_max_s, 1.0 / (design.points_per_cycle * f_top))
         else:
-            window = plan.window_s
+            window = unit
             dt_target = dt_s
         dt = _step_for(window, dt_target)
-        dec = _decimation(window, dt, float(max(abs(b) for b in bins)), f1) \
-            if design.adaptive_step else 1
+        dec = _decimation(window, dt, f_top, f1) if design.adaptive_step else 1
         # the window starts on a recorded sample of the integration grid
         settle = math.ceil(design.settle_s / (dt * dec) - 1e-9) * dt * dec
         ia = len(runs)
         for tones in (tones_a, tones_b):
-            runs.append(RunSpec(len(runs), tones, (amp,) * n, tuple(phases), bins, window,
+            runs.append(RunSpec(len(runs), grid, tones, (amp,) * n, phases, bins, window,
                                 dt, settle, dec))
-        group_of_job.append((ia, ia + 1))
-    run_pair = {}
-    for g, (ra, rb) in zip(groups, group_of_job, strict=True):
         for d in g:
-            run_pair.setdefault(d, []).append((ra, rb))
+            run_pair.setdefault(d, []).append((ia, ia + 1))
     sources = []
-    used: dict[Fraction, int] = {}
-    for fp in plan.freqs:
-        rep = rep_of[fp]
-        d = rep - f1
+    used: dict[int, int] = {}
+    for k, d in zip(ks, offs, strict=True):
         pairs = run_pair[d]
         if design.mirror:
             ra, rb = pairs[0]
         else:
             # without the mirror trick, plan frequencies sharing an offset use their own runs
-            k = used.get(d, 0)
-            used[d] = k + 1
-            ra, rb = pairs[k]
-        sources.append((rep, ra, rb, fp != rep))
-    return SweepDesign(plan, design, tuple(runs), tuple(sources))
+            u = used.get(d, 0)
+            used[d] = u + 1
+            ra, rb = pairs[u]
+        sources.append((f1k + d, ra, rb, k < f1k))
+    return SweepDesign(plan, design, tuple(runs), tuple(sources), grid)
 
 
 def tone_phasors(spec: RunSpec, v_base: float) -> np.ndarray:
@@ -388,28 +519,19 @@ def spectra_at(t: np.ndarray, x: np.ndarray, freqs_hz, t_start: float, window_s:
     return out
 
 
-def msd_vector(spec_by_bin: dict, fp: Fraction, f1: Fraction) -> np.ndarray:
-    """``[X(fp), conj(X(2 f1 - fp))]`` from a run's spectra keyed by exact bin."""
-    return np.array([spec_by_bin[fp], np.conj(spec_by_bin[2 * f1 - fp])])
-
-
-def admittance_from_pair(va: dict, ia: dict, vb: dict, ib: dict, fp: Fraction,
-                         f1: Fraction) -> tuple[np.ndarray, float]:
-    """``Y(fp) = [I_a I_b][U_a U_b]^-1`` (seed eq. TF_obtain) and ``cond([U_a U_b])``."""
-    u = np.column_stack([msd_vector(va, fp, f1), msd_vector(vb, fp, f1)])
-    i = np.column_stack([msd_vector(ia, fp, f1), msd_vector(ib, fp, f1)])
-    return i @ np.linalg.inv(u), float(np.linalg.cond(u))
-
-
-def assemble(sd: SweepDesign, spectra: dict[int, tuple[dict, dict]]) -> tuple[
+def assemble(sd: SweepDesign, spectra: dict[int, tuple[np.ndarray, np.ndarray]]) -> tuple[
         np.ndarray, np.ndarray, list[dict]]:
     """The response at every plan frequency whose two runs are in ``spectra``.
+
+    ``Y(fp) = [I_a I_b][U_a U_b]^-1`` (seed eq. TF_obtain), each column the MSD vector
+    ``[X(fp), conj(X(2 f1 - fp))]`` of a run, for all frequencies at once.
 
     Parameters
     ----------
     sd : SweepDesign
     spectra : dict
-        ``run index -> (V, I)``, each a dict ``exact bin (Hz) -> complex spectrum``.
+        ``run index -> (V, I)``, each an array of the complex spectra at the run's
+        ``bin_k`` (in that order).
 
     Returns
     -------
@@ -420,20 +542,41 @@ def assemble(sd: SweepDesign, spectra: dict[int, tuple[dict, dict]]) -> tuple[
     ill : list of dict
         Plan frequencies whose voltage matrix was ill-conditioned (also warned about).
     """
-    f1 = sd.plan.f1_hz
+    f1k = sd.plan.grid[2]
     n = len(sd.plan)
     ok = np.zeros(n, dtype=bool)
     mat = np.full((n, 2, 2), np.nan + 0j)
-    ill = []
-    for k, (rep, ra, rb, mirrored) in enumerate(sd.sources):
+    pos: dict[int, dict[int, int]] = {}
+    rows, u, i = [], [], []
+    for k, (rep, ra, rb, _) in enumerate(sd.sources):
         if ra not in spectra or rb not in spectra:
             continue
-        (va, ia), (vb, ib) = spectra[ra], spectra[rb]
-        y, cond = admittance_from_pair(va, ia, vb, ib, rep, f1)
-        mat[k] = mirror_matrix(y) if mirrored else y
-        ok[k] = True
-        if cond > sd.design.cond_warn:
-            ill.append({"freq_hz": str(sd.plan.freqs[k]), "cond": cond})
+        cols_u, cols_i = [], []
+        for r in (ra, rb):
+            where = pos.get(r)
+            if where is None:
+                where = pos[r] = {b: m for m, b in enumerate(sd.runs[r].bin_k)}
+            v, c = spectra[r]
+            a, b = where[rep], where[2 * f1k - rep]
+            cols_u.append((v[a], np.conj(v[b])))
+            cols_i.append((c[a], np.conj(c[b])))
+        rows.append(k)
+        u.append(cols_u)
+        i.append(cols_i)
+    ill = []
+    if rows:
+        # stacked as [column][row] -> transpose to (n, 2 rows, 2 columns)
+        um = np.transpose(np.array(u, dtype=complex), (0, 2, 1))
+        im = np.transpose(np.array(i, dtype=complex), (0, 2, 1))
+        y = im @ np.linalg.inv(um)
+        cond = np.linalg.cond(um)
+        mirrored = np.array([sd.sources[k][3] for k in rows])
+        y[mirrored] = mirror_matrix(y[mirrored])
+        mat[rows] = y
+        ok[rows] = True
+        for k, c in zip(rows, cond, strict=True):
+            if c > sd.design.cond_warn:
+                ill.append({"freq_hz": str(sd.plan.freqs[k]), "cond": float(c)})
     if ill:
         warnings.warn(f"{len(ill)} frequencies have an ill-conditioned voltage matrix "
                       f"(cond > {sd.design.cond_warn:g}), first at {ill[0]['freq_hz']} Hz",
@@ -441,24 +584,24 @@ def assemble(sd: SweepDesign, spectra: dict[int, tuple[dict, dict]]) -> tuple[
     return ok, mat, ill
 
 
-def add_noise(spectra: dict[int, tuple[dict, dict]], rel: float, seed: int) -> dict:
+def add_noise(spectra: dict[int, tuple[np.ndarray, np.ndarray]], rel: float,
+              seed: int) -> dict:
     """Measurement noise on the kept spectra, seeded per run (order-independent).
 
-    Every kept bin ``X`` of a run's voltage (and, separately, current) spectrum becomes
-    ``X + rel * s * (n1 + j n2) / sqrt(2)``, with ``n1, n2`` standard normal from
-    ``numpy.random.default_rng([seed, run index])`` and ``s`` the RMS magnitude of that
-    signal's kept bins in the run: noise relative to the signal level of the measurement.
+    Every kept bin ``X`` of a run's voltage (and, separately, current) spectrum (arrays in
+    increasing bin order) becomes ``X + rel * s * (n1 + j n2) / sqrt(2)``, with ``n1, n2``
+    standard normal from ``numpy.random.default_rng([seed, run index])`` and ``s`` the RMS
+    magnitude of that signal's kept bins in the run: noise relative to the signal level of
+    the measurement.
     """
     out = {}
     for idx in sorted(spectra):
         rng = np.random.default_rng([int(seed), int(idx)])
         noisy = []
-        for part in spectra[idx]:
-            keys = sorted(part)
-            vals = np.array([part[k] for k in keys])
+        for vals in spectra[idx]:
+            vals = np.asarray(vals, dtype=complex)
             s = np.sqrt(np.mean(np.abs(vals) ** 2))
             z = rng.standard_normal((2, vals.size))
-            vals = vals + rel * s * (z[0] + 1j * z[1]) / np.sqrt(2.0)
-            noisy.append(dict(zip(keys, vals, strict=True)))
+            noisy.append(vals + rel * s * (z[0] + 1j * z[1]) / np.sqrt(2.0))
         out[idx] = tuple(noisy)
     return out

@@ -20,6 +20,7 @@ plan and the reason recorded in :attr:`FrequencyPlan.excluded`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterable
 from fractions import Fraction
@@ -50,16 +51,13 @@ REASON_F1 = "fp = f1: the tone would be the operating point itself and its coupl
 
 def frac_gcd(values: Iterable[Fraction]) -> Fraction:
     """Greatest common divisor of exact decimals (0 if all are 0): the finest grid, in Hz,
-    on which every value lies."""
-    g = Fraction(0)
-    for v in values:
-        v = abs(Fraction(v))
-        if g == 0:
-            g = v
-        elif v != 0:
-            num = math.gcd(g.numerator * v.denominator, v.numerator * g.denominator)
-            g = Fraction(num, g.denominator * v.denominator)
-    return g
+    on which every value lies. Integer arithmetic: the gcd of the numerators over the
+    common denominator."""
+    vals = [v if isinstance(v, Fraction) else Fraction(v) for v in values]
+    if not vals:
+        return Fraction(0)
+    den = math.lcm(*(v.denominator for v in vals))
+    return Fraction(math.gcd(*(v.numerator * (den // v.denominator) for v in vals)), den)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,6 +95,16 @@ class FrequencyPlan:
     def resolution_hz(self) -> Fraction:
         """The finest grid (Hz) holding every fp, every ``2 f1 - fp`` and f1."""
         return frac_gcd([*self.freqs, self.f1_hz])
+
+    @functools.cached_property
+    def grid(self) -> tuple[Fraction, tuple[int, ...], int]:
+        """``(g, k, k1)``: the plan on its common grid, ``freqs[i] = k[i] g`` and
+        ``f1 = k1 g`` (``g`` = :attr:`resolution_hz`, Hz), for exact integer planning."""
+        g = self.resolution_hz
+        gn, gd = g.numerator, g.denominator
+        ks = tuple(f.numerator * gd // (gn * f.denominator) for f in self.freqs)
+        f1 = self.f1_hz
+        return g, ks, f1.numerator * gd // (gn * f1.denominator)
 
     @property
     def window_s(self) -> Fraction:

@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from apsam.errors import InputError
-from sweep.injection import InjectionDesign, design_sweep, pack_offsets, spectra_at
+from sweep.injection import (
+    InjectionDesign,
+    _pack_ints,
+    _pack_sets,
+    design_sweep,
+    pack_offsets,
+    spectra_at,
+)
 from sweep.plan import explicit_plan, frac_gcd, parse_freqs, seed_plan, uniform_plan
 
 
@@ -79,7 +86,9 @@ def test_design_is_consistent(tricks):
     plan = seed_plan(50)
     sd = design_sweep(plan, InjectionDesign(**tricks), dt_s=20e-6, dt_max_s=100e-6)
     f1 = plan.f1_hz
-    for fp, (rep, ra, rb, mirrored) in zip(plan.freqs, sd.sources, strict=True):
+    for k, (fp, (_, ra, rb, mirrored)) in enumerate(zip(plan.freqs, sd.sources,
+                                                       strict=True)):
+        rep = sd.source_hz(k)
         assert rep > f1 and (fp == rep) != mirrored and (fp == rep or fp == 2 * f1 - rep)
         a, b = sd.runs[ra], sd.runs[rb]
         assert rep in a.tones_hz and 2 * f1 - rep in b.tones_hz
@@ -112,3 +121,55 @@ def test_spectra_at_exact_bins_no_leakage():
     np.testing.assert_allclose(got, [2 - 1j, 0.5j, 0], atol=1e-12)
     with pytest.raises(ValueError):
         spectra_at(t, x, [Fraction(1, 3)], 0.3, window, dt)
+
+
+def _first_fit_reference(offsets, max_tones):
+    """The planner's rule written out directly (the pre-integer implementation): offsets in
+    increasing order, each into the first group where it collides with nothing, with the
+    full second-order test of every member pair in exact fractions."""
+    groups = []
+    for d in sorted(offsets):
+        for g in groups:
+            clash = d in g or 2 * d in g or any((d - a) in g or (a + d) in g for a in g)
+            if len(g) < max_tones and not clash:
+                g.add(d)
+                break
+        else:
+            groups.append({d})
+    return [sorted(g) for g in groups]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_integer_packing_equals_fraction_first_fit(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 300))
+    ints = sorted(int(v) for v in rng.integers(1, 400, n))  # repeats included
+    grid = Fraction(1, 4) if seed % 2 else Fraction(5)
+    offs = [grid * k for k in ints]
+    max_tones = int(rng.integers(1, 40))
+    ref = _first_fit_reference(offs, max_tones)
+    assert pack_offsets(offs, max_tones) == ref
+    assert _pack_sets(ints, max_tones) == [[k / grid for k in g] for g in ref]
+    assert _pack_ints([3 * k for k in ints], max_tones) == [
+        [3 * k / grid for k in g] for g in ref]
+
+
+#: Runs and simulated seconds of the default design (settle 1.5 s, 96 tones, steps up to
+#: 50 us) as the pre-integer planner made them, measured with it before it was replaced
+#: (issue 18): the integer planner must not need more.
+PREVIOUS_PLANNER = {"seed": (16, 31.4), "1": (22, 55.0), "0.5": (44, 132.0019)}
+
+
+@pytest.mark.parametrize("name", sorted(PREVIOUS_PLANNER))
+def test_planner_no_more_runs_than_before(name):
+    plan = seed_plan(50) if name == "seed" else uniform_plan(name, "-1000", "1000")
+    sd = design_sweep(plan, InjectionDesign(settle_s=1.5), dt_s=20e-6, dt_max_s=50e-6)
+    runs, sim = PREVIOUS_PLANNER[name]
+    assert len(sd.runs) <= runs
+    assert sum(r.t_end_s for r in sd.runs) <= sim + 1e-3
+    # every plan frequency is measured, and no run holds a second-order collision
+    assert len(sd.sources) == len(plan)
+    f1k = plan.grid[2]
+    for r in sd.runs[::2]:
+        d = [k - f1k for k in r.tone_k]
+        assert _second_order_hits(d) == []
