@@ -29,6 +29,7 @@ SUBCOMMAND_MODULES = (
     "sweep.cli_study",
     "apsam.cli_validate",
     "apsam.cli_reproduce",
+    "apsam.cli_convert",
 )
 
 

@@ -34,9 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_scan_input import add_scan_input_arguments, read_scan
 from .errors import InputError
 from .grid import MeasuredGrid, SeriesRLC
-from .io import read_response
 
 #: The word that selects the bundled example data set.
 EXAMPLE_NAME = "example"
@@ -84,6 +84,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="DIR", help="write the figures (PNG and SVG) into DIR")
     p.add_argument("--force", action="store_true", help="with --plot: overwrite figures")
+    add_scan_input_arguments(p, f1=False)
+    add_scan_input_arguments(p, prefix="grid-", f1=False, what="--grid FILE")
     p.set_defaults(func=run)
     return p
 
@@ -106,7 +108,7 @@ def _read_device(args) -> tuple[object, bool, list[str]]:
     path, is_example = _resolve_data_path(args.data)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        device = read_response(path, f1_hz=args.f1)
+        device = read_scan(path, args)
     notes = [f"{path.name}: {w.message}" for w in caught]
     return device, is_example, notes
 
@@ -168,12 +170,7 @@ def _build_grid(args, device, is_example: bool):
         return grid, grid.describe()
     if args.grid is not None:
         gpath = Path(args.grid)
-        try:
-            gdata = read_response(gpath)
-        except InputError as exc:
-            if "fundamental frequency" not in str(exc):
-                raise
-            gdata = read_response(gpath, f1_hz=device.f1_hz)
+        gdata = read_scan(gpath, args, prefix="grid-", f1_hz=device.f1_hz)
         if abs(gdata.f1_hz - device.f1_hz) > 1e-9:
             raise InputError(f"{gpath}: f1 = {gdata.f1_hz:g} Hz, but the data have "
                              f"f1 = {device.f1_hz:g} Hz")

@@ -8,8 +8,10 @@ CSV is the exchange format::
     -1000,...
 
 (``z11_re, ...`` for impedances). Comment lines ``# key = value`` before the header carry the
-metadata. Loading never executes anything from a file: NPZ is read with
-``allow_pickle=False`` and no pickles are used anywhere.
+metadata. A ``# frame = msd|dq|dq-lag|pn`` line (NPZ/MAT: a ``frame`` scalar) names the frame
+the file is written in (:mod:`apsam.frames`; ``msd`` when absent): readers always return the
+MSD, writers write the frame asked for. Loading never executes anything from a file: NPZ is
+read with ``allow_pickle=False`` and no pickles are used anywhere.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import frames
 from .errors import InputError
 from .response import KINDS, FrequencyResponse
 
@@ -80,7 +83,31 @@ def _f1_from(meta: dict, f1_hz: float | None, where: str) -> float:
         raise InputError(f"{where}: f1_hz is not a number") from None
 
 
-def read_csv(path, *, f1_hz: float | None = None) -> FrequencyResponse:
+def _frame_from(meta: dict, frame: str | None, where: str) -> str:
+    """The file's frame (its ``frame`` entry, popped from ``meta``), checked against the
+    caller's ``frame``; ``msd`` when neither says."""
+    declared = meta.pop("frame", None)
+    if declared is not None:
+        declared = frames.check_frame(str(declared), f"{where}: frame")
+    if frame is not None:
+        frames.check_frame(frame)
+        if declared is not None and declared != frame:
+            raise InputError(f"{where}: the file says frame {declared}, but --frame {frame}")
+    return frame or declared or "msd"
+
+
+def _into_msd(freq, matrix, frame: str, f1: float, meta: dict, where: str):
+    if frame == "msd":
+        return freq, matrix
+    f, m = frames.to_msd(freq, matrix, frame, f1)
+    if f.size == 0:
+        raise InputError(f"{where}: no MSD frequency has its {frame} partners in the file")
+    meta["input_frame"] = frame
+    return f, m
+
+
+def read_csv(path, *, f1_hz: float | None = None, frame: str | None = None
+             ) -> FrequencyResponse:
     """Read a response from our CSV format.
 
     Parameters
@@ -89,6 +116,9 @@ def read_csv(path, *, f1_hz: float | None = None) -> FrequencyResponse:
         The file.
     f1_hz : float, optional
         Fundamental frequency in Hz; overrides a ``# f1_hz`` line. One of the two must exist.
+    frame : {"msd", "dq", "dq-lag", "pn"}, optional
+        The frame of the data when the file has no ``# frame`` line (they must agree when
+        both exist); the result is converted to the MSD.
 
     Raises
     ------
@@ -160,6 +190,7 @@ def read_csv(path, *, f1_hz: float | None = None) -> FrequencyResponse:
                 raise InputError(f"{where}, line {lineno}, column {col}: value is {cell}")
             values[r, c] = v
     f1 = _f1_from(meta, f1_hz, where)
+    frame = _frame_from(meta, frame, where)
     # assign the parts (not re + 1j * im, which turns an imaginary -0.0 into +0.0)
     matrix = np.empty((len(rows), 4), dtype=complex)
     matrix.real = values[:, 1::2]
@@ -172,6 +203,7 @@ def read_csv(path, *, f1_hz: float | None = None) -> FrequencyResponse:
         first, second = sorted((rows[order[same[0]]][0], rows[order[same[0] + 1]][0]))
         raise InputError(f"{where}, lines {first} and {second}: duplicate frequency "
                          f"{freq[order[same[0]]]:g} Hz")
+    freq, matrix = _into_msd(freq, matrix, frame, f1, meta, where)
     meta.setdefault("source_file", str(path))
     try:
         return FrequencyResponse(freq, matrix, f1_hz=f1, kind=kind, meta=meta)
@@ -190,22 +222,37 @@ def _refuse_overwrite(path: Path, overwrite: bool):
         raise InputError(f"{path}: file exists (refusing to overwrite it)")
 
 
-def write_csv(response: FrequencyResponse, path, *, overwrite: bool = False) -> Path:
+def _in_frame(response: FrequencyResponse, frame: str):
+    """(freq, matrix) of ``response`` in ``frame`` (:func:`apsam.frames.from_msd`)."""
+    f, m = frames.from_msd(response.freq_hz, response.matrix, frames.check_frame(frame),
+                           response.f1_hz)
+    if f.size == 0:
+        raise InputError(f"no frequency of these data has its {frame} partners; nothing to "
+                         "write")
+    return f, m
+
+
+def write_csv(response: FrequencyResponse, path, *, overwrite: bool = False,
+              frame: str = "msd") -> Path:
     """Write ``response`` as CSV, metadata as ``# key = value`` lines.
 
     Values are written with 17 significant digits, so a read returns the same numbers.
+    ``frame`` (default ``msd``) is the frame written (a ``# frame`` line says which; for dq
+    frames ``freq_hz`` is the dq frequency, for pn the injection frequency).
     """
     path = Path(path)
     _refuse_overwrite(path, overwrite)
-    lines = [f"# f1_hz = {response.f1_hz!r}", f"# kind = {response.kind}"]
+    freq, matrix = _in_frame(response, frame)
+    lines = [f"# f1_hz = {response.f1_hz!r}", f"# kind = {response.kind}",
+             f"# frame = {frame}"]
     for key, value in response.meta.items():
-        if key in ("f1_hz", "kind"):
+        if key in ("f1_hz", "kind", "frame"):
             continue
         lines.append(f"# {_check_meta_key(key, str(path))} = {_meta_text(value)}")
     lines.append(",".join(csv_columns(response.kind)))
-    m = response.matrix.reshape(-1, 4)
-    body = np.empty((len(response), 9))
-    body[:, 0] = response.freq_hz
+    m = matrix.reshape(-1, 4)
+    body = np.empty((freq.size, 9))
+    body[:, 0] = freq
     body[:, 1::2] = m.real
     body[:, 2::2] = m.imag
     for row in body:
@@ -220,17 +267,21 @@ def _atomic_write_text(path: Path, text: str):
     os.replace(tmp, path)
 
 
-def write_npz(response: FrequencyResponse, path, *, overwrite: bool = False) -> Path:
-    """Write ``freq_hz``, ``matrix``, ``f1_hz``, ``kind`` and ``meta`` (a JSON string)."""
+def write_npz(response: FrequencyResponse, path, *, overwrite: bool = False,
+              frame: str = "msd") -> Path:
+    """Write ``freq_hz``, ``matrix``, ``f1_hz``, ``kind``, ``frame`` and ``meta`` (a JSON
+    string); ``frame`` as in :func:`write_csv`."""
     path = Path(path)
     _refuse_overwrite(path, overwrite)
+    freq, matrix = _in_frame(response, frame)
     tmp = path.with_name(path.name + ".tmp.npz")
     np.savez(
         tmp,
-        freq_hz=response.freq_hz,
-        matrix=response.matrix,
+        freq_hz=freq,
+        matrix=matrix,
         f1_hz=np.float64(response.f1_hz),
         kind=np.str_(response.kind),
+        frame=np.str_(frame),
         meta=np.str_(json.dumps(dict(response.meta))),
     )
     os.replace(tmp, path)
@@ -246,7 +297,8 @@ def _scalar(arrays, name, where):
     return a.reshape(()).item() if a.ndim == 0 else a.reshape(-1)[0].item()
 
 
-def _from_arrays(arrays, where: str, f1_hz: float | None) -> FrequencyResponse:
+def _from_arrays(arrays, where: str, f1_hz: float | None,
+                 frame: str | None = None) -> FrequencyResponse:
     for name in ("freq_hz", "matrix"):
         if name not in arrays:
             raise InputError(f"{where}: missing array '{name}'")
@@ -272,6 +324,12 @@ def _from_arrays(arrays, where: str, f1_hz: float | None) -> FrequencyResponse:
     dup = _first_duplicate(freq)
     if dup is not None:
         raise InputError(f"{where}: duplicate frequency {dup:g} Hz")
+    meta.pop("frame", None)
+    if "frame" in arrays:
+        meta["frame"] = str(_scalar(arrays, "frame", where))
+    frame = _frame_from(meta, frame, where)
+    if matrix.ndim == 3 and matrix.shape[1:] == (2, 2) and matrix.shape[0] == freq.size:
+        freq, matrix = _into_msd(freq, matrix, frame, float(f1_hz), meta, where)
     meta.setdefault("source_file", where)
     try:
         return FrequencyResponse(freq, matrix, f1_hz=f1_hz, kind=kind, meta=meta)
@@ -279,7 +337,8 @@ def _from_arrays(arrays, where: str, f1_hz: float | None) -> FrequencyResponse:
         raise InputError(f"{where}: {exc}") from None
 
 
-def read_npz(path, *, f1_hz: float | None = None) -> FrequencyResponse:
+def read_npz(path, *, f1_hz: float | None = None, frame: str | None = None
+             ) -> FrequencyResponse:
     """Read an NPZ written by :func:`write_npz` (or any with the same names); no pickles."""
     where = str(path)
     try:
@@ -297,29 +356,33 @@ def read_npz(path, *, f1_hz: float | None = None) -> FrequencyResponse:
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         # object (pickled) members are refused here, by allow_pickle=False, unexecuted
         raise InputError(f"{where}: not a readable NPZ file without pickles ({exc})") from None
-    return _from_arrays(arrays, where, f1_hz)
+    return _from_arrays(arrays, where, f1_hz, frame)
 
 
-def write_mat(response: FrequencyResponse, path, *, overwrite: bool = False) -> Path:
+def write_mat(response: FrequencyResponse, path, *, overwrite: bool = False,
+              frame: str = "msd") -> Path:
     """Write a MATLAB ``.mat`` file with the NPZ names."""
     from scipy.io import savemat
 
     path = Path(path)
     _refuse_overwrite(path, overwrite)
+    freq, matrix = _in_frame(response, frame)
     savemat(
         path,
         {
-            "freq_hz": response.freq_hz.reshape(-1, 1),
-            "matrix": response.matrix,
+            "freq_hz": freq.reshape(-1, 1),
+            "matrix": matrix,
             "f1_hz": float(response.f1_hz),
             "kind": response.kind,
+            "frame": frame,
             "meta": json.dumps(dict(response.meta)),
         },
     )
     return path
 
 
-def read_mat(path, *, f1_hz: float | None = None) -> FrequencyResponse:
+def read_mat(path, *, f1_hz: float | None = None, frame: str | None = None
+             ) -> FrequencyResponse:
     """Read a MATLAB ``.mat`` file with the NPZ names (``freq_hz``, ``matrix``, ...)."""
     from scipy.io import loadmat
 
@@ -338,29 +401,32 @@ def read_mat(path, *, f1_hz: float | None = None) -> FrequencyResponse:
         if m.ndim == 2 and m.shape == (2, 2):
             m = m.reshape(1, 2, 2)
         arrays["matrix"] = m
-    return _from_arrays(arrays, where, f1_hz)
+    return _from_arrays(arrays, where, f1_hz, frame)
 
 
-def read_response(path, *, f1_hz: float | None = None) -> FrequencyResponse:
-    """Read a response from CSV, NPZ or MAT, chosen by the file's extension."""
+def read_response(path, *, f1_hz: float | None = None, frame: str | None = None
+                  ) -> FrequencyResponse:
+    """Read a response from CSV, NPZ or MAT, chosen by the file's extension, into the MSD
+    (``frame``: see :func:`read_csv`). Other tools' formats: :mod:`apsam.scan_formats`."""
     path = Path(path)
     ext = path.suffix.lower()
     if not path.exists():
         raise InputError(f"{path}: no such file")
     if ext == ".csv":
-        return read_csv(path, f1_hz=f1_hz)
+        return read_csv(path, f1_hz=f1_hz, frame=frame)
     if ext == ".npz":
-        return read_npz(path, f1_hz=f1_hz)
+        return read_npz(path, f1_hz=f1_hz, frame=frame)
     if ext == ".mat":
-        return read_mat(path, f1_hz=f1_hz)
+        return read_mat(path, f1_hz=f1_hz, frame=frame)
     raise InputError(f"{path}: unknown extension '{ext}' (use .csv, .npz or .mat)")
 
 
-def write_response(response: FrequencyResponse, path, *, overwrite: bool = False) -> Path:
-    """Write ``response`` to CSV, NPZ or MAT, chosen by the file's extension."""
+def write_response(response: FrequencyResponse, path, *, overwrite: bool = False,
+                   frame: str = "msd") -> Path:
+    """Write ``response`` to CSV, NPZ or MAT, chosen by the file's extension, in ``frame``."""
     path = Path(path)
     ext = path.suffix.lower()
     writers = {".csv": write_csv, ".npz": write_npz, ".mat": write_mat}
     if ext not in writers:
         raise InputError(f"{path}: unknown extension '{ext}' (use .csv, .npz or .mat)")
-    return writers[ext](response, path, overwrite=overwrite)
+    return writers[ext](response, path, overwrite=overwrite, frame=frame)

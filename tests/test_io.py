@@ -75,8 +75,9 @@ def test_csv_layout(tmp_path):
     text = write_csv(r, tmp_path / "x.csv").read_text()
     lines = text.splitlines()
     assert lines[0] == "# f1_hz = 50.0" and lines[1] == "# kind = admittance"
-    assert lines[2] == HEADER
-    assert lines[3] == "1.0,0.0,0.0,1.0,1.0,2.0,2.0,3.0,3.0"
+    assert lines[2] == "# frame = msd"
+    assert lines[3] == HEADER
+    assert lines[4] == "1.0,0.0,0.0,1.0,1.0,2.0,2.0,3.0,3.0"
     assert csv_columns("impedance")[1] == "z11_re"
 
 
@@ -280,7 +281,7 @@ def test_npz_that_is_not_an_archive(tmp_path):
 def test_write_npz_reads_back_with_allow_pickle_false(tmp_path):
     p = write_npz(example_response(), tmp_path / "ok.npz")
     with np.load(p, allow_pickle=False) as data:
-        assert set(data.files) == {"freq_hz", "matrix", "f1_hz", "kind", "meta"}
+        assert set(data.files) == {"freq_hz", "matrix", "f1_hz", "kind", "frame", "meta"}
         assert all(data[k].dtype != object for k in data.files)
 
 
