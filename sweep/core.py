@@ -57,7 +57,7 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
               mirror: bool = True, multitone: bool = True, adaptive_step: bool = True,
               max_tones: int = 96, points_per_cycle: float = 40.0,
               overrides: Sequence[str] = (), checkpoint=None, resume: bool = False,
-              quiet: bool = True) -> FrequencyResponse:
+              quiet: bool = True, in_process: bool | None = None) -> FrequencyResponse:
     """Measure the MSD admittance of a device by a virtual frequency sweep.
 
     Parameters
@@ -94,6 +94,9 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
         Continue from ``checkpoint`` without recomputing its finished runs.
     quiet : bool
         No progress bar.
+    in_process : bool, optional
+        Local executor: force this process (True) or a pool (False); default: whichever
+        the estimated cost says is faster (:func:`sweep.executor.execute`).
 
     Returns
     -------
@@ -130,7 +133,7 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
                   desc="sweep", unit="run", file=sys.stderr) as bar:
             if todo:
                 for rec in execute(rig, todo, workers=workers, executor=executor,
-                                   scheduler=scheduler):
+                                   scheduler=scheduler, in_process=in_process):
                     if writer is not None:
                         writer.append(rec)
                     if rec["status"] == "ok":

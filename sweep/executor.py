@@ -7,12 +7,14 @@ record (never dropped).
 
 JIT compilation is paid once per worker, not per task: kernels are ``cache=True``, the
 parent warms the rig up before a fork-based pool starts (children inherit the compiled
-code), every local worker runs :meth:`Rig.warm_up` in its initializer, and on Dask
-:func:`_warm_up` runs once on every worker before tasks are submitted.
+code), and on Dask :func:`_warm_up` runs once on every worker before tasks are submitted.
+The local pool is started once per command and reused by its later sweeps; a sweep whose
+estimated cost is below the pool's start-up runs in this process (:func:`execute`).
 """
 
 from __future__ import annotations
 
+import atexit
 import concurrent.futures as cf
 import multiprocessing
 import os
@@ -67,23 +69,58 @@ def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{where}"
 
 
-# -- worker-side state of the local pool -------------------------------------------------
-_WORKER_RIG: Rig | None = None
+# -- the local pool ----------------------------------------------------------------------
+#: Wall time a forked pool adds before its first result, s: measured 0.1 s for 2 workers on
+#: the project's 2-core machine (4 runs of 0.1 simulated s: 0.003 s in-process, 0.10-0.11 s
+#: in a fresh pool of 2). A sweep runs in this process when its estimated CPU time ``W`` is
+#: below ``POOL_START_S * n / (n - 1)`` (then ``W`` < ``POOL_START_S + W / n``).
+POOL_START_S = 0.1
+
+_POOL: cf.ProcessPoolExecutor | None = None
+_POOL_WORKERS = 0
 
 
-def _init_worker(rig: Rig) -> None:
-    global _WORKER_RIG
-    _WORKER_RIG = rig
-    rig.warm_up()
-
-
-def _pool_task(spec: RunSpec) -> dict:
-    return measure_run(_WORKER_RIG, spec)
+def _pool_task(rig: Rig, spec: RunSpec) -> dict:
+    return measure_run(rig, spec)
 
 
 def _warm_up(rig: Rig) -> bool:
     rig.warm_up()
     return True
+
+
+def _local_pool(workers: int) -> cf.ProcessPoolExecutor:
+    """The process pool of this command, started once and reused by every later sweep with
+    the same number of workers (``reproduce`` and ``study`` run many sweeps). The rig
+    travels with each task (a few kB pickled); forked workers inherit the kernels the
+    parent has loaded."""
+    global _POOL, _POOL_WORKERS
+    if _POOL is not None and (_POOL_WORKERS != workers or getattr(_POOL, "_broken", False)):
+        _close_pool()
+    if _POOL is None:
+        methods = multiprocessing.get_all_start_methods()
+        # fork: children inherit the parent's compiled kernels and imported modules
+        ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        _POOL = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        _POOL_WORKERS = workers
+    return _POOL
+
+
+def _close_pool() -> None:
+    global _POOL
+    if _POOL is not None:
+        _POOL.shutdown(wait=True, cancel_futures=True)
+        _POOL = None
+
+
+atexit.register(_close_pool)
+
+
+def estimate_cpu_s(rig: Rig, specs: list[RunSpec]) -> float:
+    """Estimated CPU time of ``specs``, s, from the rig's measured cost of a step
+    (``rig.step_cpu_s``, ``rig.tone_cpu_s``)."""
+    return sum(s.t_end_s / s.dt_s * (rig.step_cpu_s + rig.tone_cpu_s * (len(s.tone_k) - 1))
+               for s in specs)
 
 
 def default_workers() -> int:
@@ -95,7 +132,6 @@ def default_workers() -> int:
 
 
 def _run_serial(rig: Rig, specs: list[RunSpec]) -> Iterator[dict]:
-    rig.warm_up()
     for spec in specs:
         errors = []
         for _ in range(2):
@@ -127,18 +163,17 @@ def _drain(submit, futures: dict, max_attempts: int = 2) -> Iterator[dict]:
 
 
 def _run_pool(rig: Rig, specs: list[RunSpec], workers: int) -> Iterator[dict]:
-    methods = multiprocessing.get_all_start_methods()
-    # fork: children inherit the parent's compiled kernels and imported modules
-    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    rig.warm_up()
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                  initializer=_init_worker, initargs=(rig,))
+    pool = _local_pool(workers)
+    done = False
     try:
-        futures = {pool.submit(_pool_task, s): (s, []) for s in specs}
-        yield from _drain(lambda s: pool.submit(_pool_task, s), futures)
+        futures = {pool.submit(_pool_task, rig, s): (s, []) for s in specs}
+        yield from _drain(lambda s: pool.submit(_pool_task, rig, s), futures)
+        done = True
     finally:
-        # on an interrupt (or a consumer that stops early) drop the queued runs
-        pool.shutdown(wait=True, cancel_futures=True)
+        if not done:
+            # on an interrupt (or a consumer that stops early) drop the queued runs; the
+            # workers may have been interrupted too, so the pool is not reused
+            _close_pool()
 
 
 @contextmanager
@@ -206,7 +241,8 @@ def _run_dask(rig: Rig, specs: list[RunSpec], scheduler) -> Iterator[dict]:
 
 
 def execute(rig: Rig, specs: Iterable[RunSpec], *, workers: int | None = None,
-            executor: str = "local", scheduler=None) -> Iterator[dict]:
+            executor: str = "local", scheduler=None, in_process: bool | None = None,
+            info: dict | None = None) -> Iterator[dict]:
     """Run ``specs`` and yield each run's record as it completes (in completion order).
 
     Parameters
@@ -218,18 +254,34 @@ def execute(rig: Rig, specs: Iterable[RunSpec], *, workers: int | None = None,
     executor : {"local", "dask"}
     scheduler : str or distributed.Client, optional
         Dask scheduler address (``tcp://host:port``) or a connected client.
+    in_process : bool, optional
+        Local executor: True runs in this process, False in a pool of ``workers``; None
+        (default) chooses by the estimated cost (:data:`POOL_START_S`): small sweeps are
+        faster here than in a pool.
+    info : dict, optional
+        Filled with how the runs were executed (``mode``, ``workers``,
+        ``estimated_cpu_s``).
     """
     specs = list(specs)
+    info = {} if info is None else info
     if executor not in EXECUTORS:
         raise InputError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if executor == "dask":
+        info.update(mode="dask")
         yield from _run_dask(rig, specs, scheduler)
         return
     n = default_workers() if workers is None else int(workers)
     if n < 1:
         raise InputError(f"--workers must be >= 1, got {n}")
     n = min(n, max(1, len(specs)))
-    if n == 1:
+    # the parent warms up before a fork, so children inherit the loaded kernels
+    rig.warm_up()
+    est = estimate_cpu_s(rig, specs)
+    if in_process is None:
+        in_process = n == 1 or est <= POOL_START_S * n / (n - 1)
+    info.update(mode="in-process" if in_process else "pool", workers=1 if in_process else n,
+                estimated_cpu_s=est)
+    if in_process:
         yield from _run_serial(rig, specs)
     else:
         yield from _run_pool(rig, specs, n)

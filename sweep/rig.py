@@ -44,6 +44,10 @@ class Rig:
         Operating point passed to every run (so it is solved once, not per run).
     meta : dict
         What the device is (scenario name, overrides, ...), copied to the output.
+    step_cpu_s, tone_cpu_s : float
+        CPU time of one integration step with one tone, and of each further tone, s: the
+        executor's estimate of a sweep's cost (to run small sweeps in this process rather
+        than a pool). A fixed, measured figure, so the choice does not depend on load.
     """
 
     runner: Callable[..., Any]
@@ -55,6 +59,8 @@ class Rig:
     settle_s: float
     op: Any = None
     meta: dict = dataclasses.field(default_factory=dict)
+    step_cpu_s: float = 3e-7
+    tone_cpu_s: float = 3e-9
 
     def run(self, t_end: float, *, dt: float, tones_hz, tone_phasors, t_record: float = 0.0,
             decimate: int = 1):
@@ -80,7 +86,16 @@ def toy_rig(device=None, **meta) -> Rig:
                                              for k, v in dataclasses.asdict(p).items()}}
     info.update(meta)
     return Rig(simulate_toy, dev, p.f1_hz, p.v_rated_v, p.dt_s, p.dt_max_s, p.settle_s,
-               None, info)
+               None, info, TOY_STEP_CPU_S, TOY_TONE_CPU_S)
+
+
+#: CPU s per step of the toy (one tone) and per further tone: 0.5 us and 0.11 us, measured
+#: (min of 5 runs of 0.5 s at 20 us, 1 and 20 tones) on the project's 2-core machine.
+TOY_STEP_CPU_S = 5e-7
+TOY_TONE_CPU_S = 1.1e-7
+#: The same for ``emt.simulate_device`` (rotating-phasor tones): 0.28 us and 3 ns.
+EMT_STEP_CPU_S = 2.8e-7
+EMT_TONE_CPU_S = 3e-9
 
 
 #: Settling time of an EMT run before the FFT window, s. Measured on paper-sim, Krp = 0.15,
@@ -118,7 +133,7 @@ def emt_rig(scenario, overrides: Sequence[str] = ()) -> Rig:
     # error did not change between 20 and 50 us (it is set by the settling transient and the
     # tones' nonlinearity, see EMT_SETTLE_S)
     return Rig(emt.simulate_device, scenario, f1, v_base, dt, max(dt, EMT_DT_MAX_S),
-               EMT_SETTLE_S, op, meta)
+               EMT_SETTLE_S, op, meta, EMT_STEP_CPU_S, EMT_TONE_CPU_S)
 
 
 #: Scenario name of the sweep's own toy device (:mod:`sweep.toy`), overrides ``toy.field=v``.

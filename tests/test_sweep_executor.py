@@ -19,7 +19,7 @@ def serial():
 
 
 def test_process_pool_equals_serial(serial):
-    r = run_sweep(RIG, PLAN, workers=2, **KW)
+    r = run_sweep(RIG, PLAN, workers=2, in_process=False, **KW)
     # the same deterministic runs in other processes: identical numbers
     np.testing.assert_array_equal(r.matrix, serial.matrix)
 
@@ -54,3 +54,28 @@ def test_dask_unreachable_scheduler_is_input_error(tmp_path, capsys, monkeypatch
     rc = main(["sweep", "--scenario", "toy", "--freqs", "7", "--executor", "dask",
                "--scheduler", "tcp://127.0.0.1:9", "--quiet", "--out", str(tmp_path / "y.csv")])
     assert rc == 2 and "cannot connect" in capsys.readouterr().err
+
+
+def test_small_sweep_in_process_large_in_a_reused_pool(serial):
+    import dataclasses
+
+    from sweep import executor
+    from sweep.core import resolve_plan
+    from sweep.injection import InjectionDesign, design_sweep
+
+    sd = design_sweep(resolve_plan(PLAN, RIG.f1_hz), InjectionDesign(mirror=True,
+                      multitone=False), dt_s=RIG.dt_s, dt_max_s=RIG.dt_max_s)
+    info = {}
+    recs = list(executor.execute(RIG, sd.runs, workers=2, info=info))
+    # the toy's few runs cost far less than a pool's start-up: run here
+    assert executor.estimate_cpu_s(RIG, list(sd.runs)) < executor.POOL_START_S
+    assert info["mode"] == "in-process" and len(recs) == len(sd.runs)
+    # the same runs declared expensive go to the pool, which the next sweep reuses
+    slow = dataclasses.replace(RIG, step_cpu_s=1.0)
+    info = {}
+    list(executor.execute(slow, sd.runs, workers=2, info=info))
+    assert info["mode"] == "pool"
+    pool = executor._POOL
+    r = run_sweep(slow, PLAN, workers=2, **KW)
+    assert executor._POOL is pool
+    np.testing.assert_array_equal(r.matrix, serial.matrix)
