@@ -35,10 +35,12 @@ SUBCOMMAND_MODULES = (
 
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error message (exit 2) instead of usage + message, and
-    negative numbers in exponent form (``--l -2e-3``, ``--fmin -1e3``) taken as values:
-    argparse's own pattern has no exponent, so they were read as unknown options."""
+    negative numbers in exponent form (``--l -2e-3``, ``--fmin -1e3``) and frequency specs
+    starting with one (``--freqs -733,12,61``, ``--freqs -100:-10:5``) taken as values:
+    argparse's own pattern has no exponent nor lists, so they were read as unknown options."""
 
-    _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+    _NUMBER = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+    _NEGATIVE_NUMBER = re.compile(rf"^-{_NUMBER}([,:]-?{_NUMBER})*$")
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)

@@ -49,7 +49,7 @@ def register(subparsers) -> None:
                       "Hz: 1 Hz in (0, 100), 5 Hz to +-200, 10 Hz beyond (default)")
     plan.add_argument("--df", metavar="HZ", help="uniform plan with this spacing")
     plan.add_argument("--freqs", metavar="SPEC", help="explicit frequencies: '5,55.5,-300' "
-                      "or 'start:stop:step' (a spec starting with '-' needs --freqs=SPEC)")
+                      "or 'start:stop:step'")
     p.add_argument("--fmin", metavar="HZ", default=None, help="uniform plan start "
                    "(default -1000)")
     p.add_argument("--fmax", metavar="HZ", default=None, help="uniform plan end "

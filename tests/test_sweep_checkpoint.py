@@ -167,3 +167,14 @@ def test_cli_bad_out_exit_2(tmp_path, capsys):
         rc = main(["sweep", "--scenario", "toy", "--freqs", "3", "--out", str(out)])
         assert rc == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("spec", ["-733,12,61", "-120:-80:20,7", "-1e2"])
+def test_cli_freqs_with_leading_minus_as_typed(tmp_path, spec):
+    # issue 18: the spec is the next word, as users type it (no --freqs=SPEC needed)
+    out = tmp_path / "y.csv"
+    rc = main(["sweep", "--scenario", "toy", "--freqs", spec, "--no-multitone", "--quiet",
+               "--out", str(out)])
+    assert rc == 0
+    want = sorted(float(f) for f in explicit_plan(spec, 50).freqs)
+    np.testing.assert_array_equal(read_response(out).freq_hz, want)
