@@ -6,6 +6,11 @@ holds one line per finished run: its spectra, or its failure after the retry. Ea
 written whole, flushed and fsynced before the sweep goes on, so an interrupt (or a crash)
 leaves a valid file: at worst a last line cut short, which :func:`load` ignores. On
 ``--resume`` the runs found in it are not computed again (failed ones are retried).
+
+The plan is not stored: ``--resume`` re-derives it from the same settings, which costs
+milliseconds (the integer planner of :mod:`sweep.injection`: 0.02 s for 8000 points), and
+the fingerprint ties every record to the run it belongs to. A resumed sweep therefore
+costs its remaining runs plus the command's start-up.
 """
 
 from __future__ import annotations

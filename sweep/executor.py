@@ -40,9 +40,11 @@ def measure_run(rig: Rig, spec: RunSpec) -> dict:
     -------
     dict
         ``{"index", "status": "ok", "bins_hz": [str], "v": [[re, im]], "i": [[re, im]],
-        "wall_s"}`` (spectra in V and A, two-sided, referred to t = 0).
+        "wall_s", "cpu_s"}`` (spectra in V and A, two-sided, referred to t = 0; wall and
+        CPU time of the task, s).
     """
     start = time.perf_counter()
+    cpu = time.process_time()
     res = rig.run(spec.t_end_s, dt=spec.dt_s, tones_hz=[float(f) for f in spec.tones_hz],
                   tone_phasors=list(tone_phasors(spec, rig.v_base_v)),
                   t_record=spec.settle_s, decimate=spec.decimate)
@@ -56,6 +58,7 @@ def measure_run(rig: Rig, spec: RunSpec) -> dict:
         "v": [[float(z.real), float(z.imag)] for z in vs],
         "i": [[float(z.real), float(z.imag)] for z in is_],
         "wall_s": time.perf_counter() - start,
+        "cpu_s": time.process_time() - cpu,
     }
 
 
