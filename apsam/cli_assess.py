@@ -79,11 +79,15 @@ def register(subparsers) -> argparse.ArgumentParser:
                    "det(I + Z_DFIG Y_grid) (impedance)")
     p.add_argument("--estimator", metavar="NAME",
                    help="critical-pole estimator (default: the best available)")
-    p.add_argument("--noise", metavar="REL", type=float, default=0.0,
-                   help="declared relative noise of the data (e.g. 0.001 for 0.1%%)")
+    p.add_argument("--noise", metavar="REL", type=float, default=None,
+                   help="declared relative noise of the data (RMS of the complex relative "
+                   "error of an entry, e.g. 0.001 for 0.1%%); estimated from the data when "
+                   "not given")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="DIR", help="write the figures (PNG and SVG) into DIR")
     p.add_argument("--force", action="store_true", help="with --plot: overwrite figures")
+    p.add_argument("--strict", action="store_true", help="with --scenario: the operating "
+                   "point's ratings and validity warnings (emt.ratings) are errors (exit 2)")
     add_scan_input_arguments(p, f1=False)
     add_scan_input_arguments(p, prefix="grid-", f1=False, what="--grid FILE")
     p.set_defaults(func=run)
@@ -193,7 +197,7 @@ def _check_options(args) -> None:
     if args.f1 is not None and args.f1 <= 0:
         raise InputError(f"--f1 must be > 0 Hz, got {args.f1:g}")
     _finite("--noise", args.noise, "(relative)")
-    if args.noise < 0:
+    if args.noise is not None and args.noise < 0:
         raise InputError(f"--noise must be >= 0 (a relative error), got {args.noise:g}")
     if args.estimator is not None:
         try:
@@ -257,9 +261,28 @@ def summary_lines(assessment, *, data: str, grid: str, device, extra_warnings) -
              f"f1 = {device.f1_hz:g} Hz, {device.kind})",
              f"grid: {grid}",
              f"form: {a.form}"]
-    verdict = "STABLE" if a.stable else "UNSTABLE"
-    lines.append(f"verdict: {verdict}, {a.rhp_zeros} RHP zero(s) of D(s)"
-                 + ("" if a.resolved else "  -- NOT RESOLVED by these data"))
+    count = "an unknown number of" if a.rhp_zeros is None else str(a.rhp_zeros)
+    if a.resolved:
+        verdict = "STABLE" if a.stable else "UNSTABLE"
+    else:
+        verdict = "NOT RESOLVED (never reported stable)"
+    lines.append(f"verdict: {verdict}, {count} RHP zero(s) of D(s)"
+                 + ("" if a.resolved else " by the best reading of these data"))
+    est = a.extra.get("noise_rel_estimated")
+    used = a.extra.get("noise_rel", 0.0)
+    lines.append("noise: " + (f"declared {used:.2g}" if a.extra.get("noise_declared")
+                              else f"estimated from the data {used:.2g}")
+                 + (f" (estimate {est:.2g})" if a.extra.get("noise_declared")
+                    and est is not None else "") + " (relative RMS per entry)")
+    model = a.extra.get("model")
+    if model is not None:
+        mc = model.get("critical_pole")
+        agree = {True: "agrees with", False: "DISAGREES with", None: "cannot be compared "
+                 "with"}[model.get("agrees")]
+        lines.append(f"model route: order {model['order']}, fit residual "
+                     f"{model['fit_residual']:.2g}, {model['rhp_zeros']} RHP zero(s); "
+                     f"{agree} the winding" + (f"; rightmost zero in band {mc['real']:.4g} "
+                                               f"{mc['imag']:+.6g}j" if mc else ""))
     if not a.resolved:
         if a.unresolved:
             lines.append("  refine the data (denser samples) in:")
@@ -291,10 +314,13 @@ def summary_lines(assessment, *, data: str, grid: str, device, extra_warnings) -
     if a.gnc is None:
         lines.append("GNC: not computed")
     else:
-        agree = "agrees with" if a.gnc.rhp_zeros == a.rhp_zeros else "DISAGREES with"
+        agree = "agrees with" if a.gnc.rhp_zeros == a.extra.get("winding_rhp_zeros") \
+            else "DISAGREES with"
         enc = ", ".join(f"{e:+d}" for e in a.gnc.encirclements)
         lines.append(f"GNC: {a.gnc.rhp_zeros} RHP zero(s) (clockwise encirclements of -1 "
-                     f"per locus: {enc}); {agree} APSAM")
+                     f"per locus: {enc}); {agree} the D trajectory's winding on the same "
+                     "samples (the same determinant: a check of the path, not an "
+                     "independent count)")
     all_warnings = list(extra_warnings) + list(a.warnings)
     if all_warnings:
         lines.append("warnings:")
@@ -310,6 +336,9 @@ def run(args) -> int:
     _check_plot_targets(args)
     device, is_example, notes = _read_device(args)
     grid, grid_text = _build_grid(args, device, is_example)
+    if args.scenario is not None:  # ratings of the scenario's operating point (emt.ratings)
+        notes.extend(importlib.import_module("emt.ratings").scenario_warnings(
+            args.scenario, args.sets, strict=args.strict))
     try:
         assess_module = importlib.import_module("apsam.assess")
     except ModuleNotFoundError as exc:

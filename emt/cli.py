@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +26,7 @@ from apsam.cli_common import add_scenario
 from apsam.errors import InputError
 
 from .freqs import parse_freqs
+from .ratings import add_strict_option
 
 __all__ = ["parse_freqs", "register"]
 
@@ -48,6 +51,14 @@ def register(subparsers):
                      metavar="DEPTH@T0:T1", help="bus-voltage dip, e.g. 0.2@0.2:0.5")
     sim.add_argument("--dt", type=float, default=None, metavar="S", help="RK4 step, s")
     sim.add_argument("--out", default=None, metavar="DIR", help="directory for the outputs")
+    sim.add_argument("--decimate", type=int, default=None, metavar="N",
+                     help="record every N-th step (default: the scenario's solver.decimate)")
+    sim.add_argument("--record", default=None, metavar="CHANNELS",
+                     help="record only these channels, e.g. i_a,p_w,v_dc (default all)")
+    sim.add_argument("--memory-mb", type=float, default=None, metavar="MB",
+                     help="memory budget of the record: larger records stream to DIR/waveforms/"
+                     " in parts (default 64)")
+    add_strict_option(sim)
     sim.set_defaults(func=run_simulate)
 
     lin = subparsers.add_parser("linearize", help="eigenvalues or exact admittance",
@@ -58,6 +69,7 @@ def register(subparsers):
     lin.add_argument("--freqs", default=None, metavar="SPEC",
                      help="frequencies in Hz: 5,55.5,-300 or start:stop:step")
     lin.add_argument("--out", default=None, metavar="FILE.csv", help="admittance file")
+    add_strict_option(lin)
     lin.set_defaults(func=run_linearize)
 
 
@@ -82,52 +94,210 @@ def _parse_dip(text: str):
 
 def run_simulate(args) -> int:
     """``apsam simulate``."""
+    from .equilibrium import operating_point
     from .events import parse_event
-    from .simulation import simulate
+    from .ratings import check_operating_point
+    from .recording import MEMORY_BUDGET_BYTES, check_disk
+    from .simulation import estimate_record
 
     scenario = _scenario(args)
     events = [parse_event(e) for e in args.events] + [_parse_dip(d) for d in args.dips]
-    files = {}
+    record = _parse_record(args.record)
+    if args.memory_mb is not None and not args.memory_mb > 0:
+        raise InputError(f"--memory-mb must be > 0, got {args.memory_mb}")
+    budget = MEMORY_BUDGET_BYTES if args.memory_mb is None else int(args.memory_mb * 2**20)
+    est = estimate_record(scenario, args.t_end, dt=args.dt, decimate=args.decimate,
+                          record=record)
+    if est.n_steps > MAX_STEPS:
+        raise InputError(f"the run would take {est.describe()}: more than {MAX_STEPS:.0e} "
+                         "steps (days of computing); shorten --t-end or lengthen --dt")
+    in_memory = est.work_bytes <= budget
+    files, parts_dir = {}, None
     if args.out:
         out = Path(args.out)
         if out.exists() and not out.is_dir():
             raise InputError(f"{out}: exists and is not a directory")
-        files = {k: out / f"waveforms.{k}" for k in ("npz", "csv", "png")}
-        for path in files.values():
+        existing = [out / f"waveforms.{k}" for k in ("npz", "csv", "png")]
+        existing.append(out / "waveforms" / "manifest.json")
+        for path in existing:
             if path.exists() and not args.force:
                 raise InputError(f"{path}: file exists (use --force to overwrite)")
-    res = simulate(scenario, args.t_end, dt=args.dt, events=events)
-    if files:
-        files["npz"].parent.mkdir(parents=True, exist_ok=True)
-        _write_waveforms(res, files)
-    summary = {"scenario": scenario.name, "overrides": list(scenario.overrides),
-               "events": [str(e) for e in args.events + args.dips], "t_end": args.t_end,
-               "diverged": res.diverged, "diverged_state": res.diverged_state,
-               "t_stop": res.t_stop, "dc_energy_error": res.dc_energy_error,
-               "files": {k: str(v) for k, v in files.items()}}
+        check_disk(est, out)
+        if in_memory:
+            files = {k: out / f"waveforms.{k}" for k in ("npz", "csv", "png")}
+        else:
+            parts_dir = out / "waveforms"
+            files = {"record": parts_dir, "png": out / "waveforms.png"}
+    op = operating_point(scenario)
+    op_warnings = check_operating_point(scenario, op, strict=args.strict)
+    for w in op_warnings:
+        print(f"apsam simulate: warning: {w}", file=sys.stderr)
+    where = (f" to {parts_dir} in parts" if parts_dir else
+             f" to {files['npz']}" if files else " (nothing kept: no --out)")
+    print(f"apsam simulate: {est.describe()}{where}", file=sys.stderr)
+    meta = {**scenario.meta(), "dt_s": args.dt or scenario.params.solver.dt_s,
+            "decimate": est.decimate, "events": [str(e) for e in args.events + args.dips],
+            "t_end": args.t_end, "warnings": list(op_warnings)}
+    summary, written = _run_and_record(args, scenario, op, events, record, est, meta, files,
+                                       parts_dir, budget)
+    run_warnings = list(summary.warnings)
+    for w in run_warnings:
+        print(f"apsam simulate: warning: {w}", file=sys.stderr)
+    result = {"scenario": scenario.name, "overrides": list(scenario.overrides),
+              "events": [str(e) for e in args.events + args.dips], "t_end": args.t_end,
+              "status": summary.status, "diverged": summary.diverged_state is not None,
+              "diverged_state": summary.diverged_state, "t_stop": summary.t_stop,
+              "dc_energy_error": summary.dc_energy_error,
+              "warnings": op_warnings + run_warnings,
+              "record": {"rows": summary.rows, "channels": len(est.channels) + 1,
+                         "bytes": summary.rows * (len(est.channels) + 1) * 8,
+                         "decimate": est.decimate,
+                         "layout": "parts" if parts_dir else "npz" if files else None},
+              "files": {k: str(v) for k, v in written.items()}}
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(result, allow_nan=True))
     else:
-        for key, value in summary.items():
-            print(f"{key}: {value}")
+        for key, value in result.items():
+            if key == "warnings":
+                print("warnings:" + ("" if value else " none"))
+                for w in value:
+                    print(f"  - {w}")
+            else:
+                print(f"{key}: {value}")
+    if summary.status == "interrupted":
+        kept = (f"the partial record in {parts_dir or files.get('npz')} is readable "
+                "(emt.recording.read_waveforms)" if files else "nothing was recorded")
+        print(f"apsam simulate: interrupted at t = {summary.t_stop:.6g} s of {args.t_end:g} "
+              f"s; {kept}", file=sys.stderr)
+        return 130
+    if args.strict and run_warnings:
+        raise InputError("--strict: " + "; ".join(run_warnings))
     return 0
+
+
+#: Most integration steps ``apsam simulate`` starts: the kernel did about 2.5e6 steps/s on
+#: one core here (2 s of paper-sim, 1e5 steps, in 0.04 s of CPU), so 1e11 steps are about
+#: half a day of computing.
+MAX_STEPS = 10**11
+
+
+def _parse_record(text):
+    if text is None:
+        return None
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    if not names:
+        raise InputError("--record: give channel names, e.g. --record i_a,p_w,v_dc")
+    return names
+
+
+class _StopFlag:
+    """SIGINT/SIGTERM set a flag that the run checks between chunks (a second SIGINT
+    interrupts at once), so that the record ends on a complete part."""
+
+    def __init__(self):
+        self.stop = False
+        self._old = {}
+
+    def __call__(self) -> bool:
+        return self.stop
+
+    def _handler(self, signum, frame):
+        if self.stop and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.stop = True
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        return False
+
+
+def _run_and_record(args, scenario, op, events, record, est, meta, files, parts_dir, budget):
+    from .recording import WORK_BYTES_PER_ROW, MemorySink, NullSink, PartsWriter
+    from .simulation import SimResult, simulate_stream
+
+    if parts_dir is not None:
+        sink = PartsWriter(parts_dir, est.channels, meta, force=args.force)
+    elif files:
+        sink = MemorySink(est.channels)
+    else:
+        sink = NullSink()
+    rows = est.rows + 1 if isinstance(sink, MemorySink) else max(1, budget // WORK_BYTES_PER_ROW)
+    with _StopFlag() as flag:
+        summary = simulate_stream(scenario, args.t_end, sink, dt=args.dt, events=events,
+                                  decimate=est.decimate, op=op, record=record,
+                                  rows_per_chunk=rows, should_stop=flag)
+        info = {**meta, "status": summary.status, "t_stop": summary.t_stop,
+                "warnings": meta["warnings"] + list(summary.warnings),
+                "dc_energy_error": summary.dc_energy_error}
+        sink.close(summary.status, summary.to_json())
+        written = {}
+        if isinstance(sink, MemorySink):
+            files["npz"].parent.mkdir(parents=True, exist_ok=True)
+            t, chans = sink.arrays()
+            res = SimResult(t=t, channels=chans, diverged=summary.diverged_state is not None,
+                            diverged_state=summary.diverged_state, t_stop=summary.t_stop,
+                            dc_energy_error=summary.dc_energy_error, meta=info)
+            written = _write_waveforms(res, files)
+        elif parts_dir is not None:
+            written = {"record": parts_dir}
+            png = _plot_parts(parts_dir, files["png"], info)
+            if png is not None:
+                written["png"] = png
+    return summary, written
 
 
 def _write_waveforms(res, files):
     names = ["t", *res.channels.keys()]
-    data = np.column_stack([res.t, *res.channels.values()])
     meta = json.dumps(dict(res.meta))
     np.savez(files["npz"], t=res.t, meta=np.array(meta),
              **{k: np.asarray(v) for k, v in res.channels.items()})
+    data = np.column_stack([res.t, *res.channels.values()])
     header = f"meta = {meta}\n" + ",".join(names)
     np.savetxt(files["csv"], data, delimiter=",", header=header, comments="# ", fmt="%.10g")
+    written = {"npz": files["npz"], "csv": files["csv"]}
+    if all(k in res.channels for k in _PLOTTED):
+        _save_plot(res, files["png"])
+        written["png"] = files["png"]
+    return written
+
+
+#: Channels of :func:`emt.plot.plot_waveforms`; no plot when --record leaves one out.
+_PLOTTED = ("i_a", "p_w", "q_var", "v_dc", "f_pll_hz")
+
+
+def _save_plot(res, path):
     import matplotlib
 
     matplotlib.use("Agg")
     from .plot import plot_waveforms
 
     fig = plot_waveforms(res)
-    fig.savefig(files["png"], dpi=110)
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def _plot_parts(parts_dir, path, meta):
+    """The plot of a parts record: min/max envelopes read part by part (bounded memory)."""
+    from .recording import envelope, read_meta
+    from .simulation import SimResult
+
+    if not all(k in read_meta(parts_dir)["channels"] for k in _PLOTTED):
+        return None
+    t, chans = envelope(parts_dir, list(_PLOTTED), n_bins=2000)
+    res = SimResult(t=t, channels=chans, diverged=False, diverged_state=None,
+                    t_stop=float(t[-1]) if t.size else 0.0, dc_energy_error=0.0,
+                    meta={**meta, "scenario": f"{meta.get('scenario', '')} (min/max envelope)"})
+    _save_plot(res, path)
+    return path
 
 
 def _fmt_notes(notes) -> str:
@@ -139,8 +309,12 @@ def run_linearize(args) -> int:
     from apsam.io import write_csv
 
     from .linearize import device_admittance, linearize_report
+    from .ratings import check_operating_point
 
     scenario = _scenario(args)
+    op_warnings = check_operating_point(scenario, strict=args.strict)
+    for w in op_warnings:
+        print(f"apsam linearize: warning: {w}", file=sys.stderr)
     if args.admittance:
         if not args.freqs or not args.out:
             raise InputError("--admittance needs --freqs SPEC and --out FILE.csv")
@@ -152,11 +326,12 @@ def run_linearize(args) -> int:
         write_csv(resp, out, overwrite=args.force)
         if args.json:
             print(json.dumps({"scenario": scenario.name, "file": str(out),
-                              "n_freqs": int(freqs.size)}))
+                              "n_freqs": int(freqs.size), "warnings": op_warnings}))
         else:
             print(f"wrote {out} ({freqs.size} frequencies)")
         return 0
     report = linearize_report(scenario)
+    report["warnings"] = op_warnings
     if args.json:
         print(json.dumps(report))
         return 0
@@ -177,5 +352,8 @@ def run_linearize(args) -> int:
               f"zeta {md['damping_ratio']:8.5f}  [{top}]")
     print("assumptions:")
     print(_fmt_notes(report["notes"]))
+    print("warnings:" + ("" if op_warnings else " none"))
+    for w in op_warnings:
+        print(f"  - {w}")
     sys.stdout.flush()
     return 0

@@ -29,6 +29,7 @@ from pathlib import Path
 from apsam.cli_common import add_executor, add_scenario, add_workers, check_executor
 from apsam.errors import InputError
 from apsam.io import write_response
+from emt.ratings import add_strict_option, scenario_warnings
 
 from .checkpoint import partial_path
 from .core import run_sweep
@@ -83,6 +84,7 @@ def register(subparsers) -> None:
                    help="the device's default step and the plan's window in every run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_strict_option(p)
     p.add_argument("--out", required=True, metavar="FILE", help="output .csv or .npz")
     p.set_defaults(func=run)
 
@@ -135,6 +137,10 @@ def run(args) -> int:
     from .rig import as_rig
 
     rig = as_rig(args.scenario, tuple(args.overrides))
+    # ratings and validity of the operating point (emt.ratings): stderr and meta["warnings"]
+    rating_warnings = scenario_warnings(args.scenario, args.overrides, strict=args.strict)
+    for w in rating_warnings:
+        print(f"apsam sweep: warning: {w}", file=sys.stderr)
     common = dict(amplitude=args.amplitude, settle_s=args.settle, workers=args.workers,
                   executor=args.executor, scheduler=args.scheduler, noise=args.noise,
                   seed=args.seed or 0, mirror=not args.no_mirror,
@@ -166,6 +172,7 @@ def run(args) -> int:
     meta = dict(resp.meta)
     meta["scenario"] = str(args.scenario)
     meta["overrides"] = list(args.overrides)
+    meta["warnings"] = rating_warnings + list(meta.get("warnings", []))
     resp = resp.replace(meta=meta)
     write_response(resp, out, overwrite=True)
     failed = meta.get("failed", [])
@@ -179,7 +186,7 @@ def run(args) -> int:
                 _round_checkpoint(part, r).unlink(missing_ok=True)
     if args.json:
         print(json.dumps({"out": str(out), "n": len(resp), "failed": failed,
-                          "runs": meta["runs"]}))
+                          "runs": meta["runs"], "warnings": meta["warnings"]}))
     elif not args.quiet:
         print(f"apsam sweep: {len(resp)} frequencies -> {out} "
               f"({meta['runs']['n_runs']} runs)", file=sys.stderr)
