@@ -20,7 +20,6 @@ from __future__ import annotations
 import dataclasses
 import warnings
 
-from .errors import InputError
 from .frames import FRAMES
 from .response import KINDS
 from .scan_formats import FORMATS, MAG_UNITS, PHASE_UNITS, SIGNS, UNITS, ScanOptions, read_scan_file
@@ -101,20 +100,11 @@ def read_scan(path, args, *, prefix: str = "", f1_hz: float | None = None,
     FrequencyResponse
         MSD, SI, current into the subsystem.
     """
-    options = scan_options(args, prefix=prefix)
-    with warnings.catch_warnings(record=True) as caught:
-        if notes is not None:
-            warnings.simplefilter("always")
-        try:
-            response = read_scan_file(path, options)
-        except InputError as exc:
-            if f1_hz is None or options.f1_hz is not None or "fundamental frequency" not in str(
-                    exc):
-                raise
-            response = read_scan_file(path, dataclasses.replace(options, f1_hz=float(f1_hz)))
+    options = dataclasses.replace(scan_options(args, prefix=prefix), f1_fallback_hz=f1_hz)
     if notes is None:
-        for w in caught:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        return response
+        return read_scan_file(path, options)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        response = read_scan_file(path, options)
     notes.extend(f"{getattr(path, 'name', path)}: {w.message}" for w in caught)
     return response

@@ -13,7 +13,8 @@ Formats (``--format``; detected from the content when unambiguous):
 ``ztool``
     Z-tool's tab-separated text: a header ``f <block>_d <block>_q``, then one row per dq
     frequency: the frequency and the 2x2 matrix row-major (dd, dq, qd, qq), each a complex
-    literal such as ``(1.5e+00+0.0e+00j)``; q lags d; admittance in S.
+    literal such as ``(1.5e+00+0.0e+00j)``; q lags d; admittance in S. The file does not
+    record f1: without ``--f1``, 50 Hz (Z-tool's default) is taken, with a warning.
 ``imtb``
     An IMTB-style CSV: a frequency column (``f``, ``freq``, ``freq_hz``, ``frequency``, ...)
     and ``<element>_re`` / ``<element>_im`` columns, element ``dd, dq, qd, qq`` (dq frames),
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +54,8 @@ FORMATS = ("apsam", "ztool", "imtb", "columns")
 UNITS = ("si", "pu")
 SIGNS = ("into", "out-of")
 MAG_UNITS = ("linear", "db")
+#: f1 taken for a Z-tool file when no --f1 is given (Z-tool's own default), with a warning.
+ZTOOL_DEFAULT_F1_HZ = 50.0
 PHASE_UNITS = ("deg", "rad")
 
 #: Names of the four entries, row-major, per frame (``11`` etc. are accepted for every frame).
@@ -150,6 +154,9 @@ class ScanOptions:
         The column map of the ``columns`` format.
     mag, phase : str or None
         Units of magnitude (linear, db) and phase (deg, rad) columns.
+    f1_fallback_hz : float or None
+        Fundamental frequency (Hz) used when neither ``f1_hz`` nor the file gives one (for a
+        grid file: the device data's).
     """
 
     format: str | None = None
@@ -163,6 +170,7 @@ class ScanOptions:
     columns: str | None = None
     mag: str | None = None
     phase: str | None = None
+    f1_fallback_hz: float | None = None
 
     def __post_init__(self):
         for name, allowed in (("format", FORMATS), ("frame", frames.FRAMES), ("kind", KINDS),
@@ -530,7 +538,14 @@ def detect_format(path) -> str:
         return "apsam"
     if not path.exists():
         raise InputError(f"{path}: no such file")
-    _meta, _hline, names, _, rows = _table(path)
+    try:
+        _meta, _hline, names, _, rows = _table(path)
+    except InputError as exc:
+        if ext == ".csv":
+            raise
+        reason = str(exc).removeprefix(f"{path}: ")
+        raise InputError(f"{path}: unknown extension '{ext}' and the content does not tell the "
+                         f"format ({reason}); pass --format ({', '.join(FORMATS)})") from None
     lowered = [n.lower() for n in names]
     if ("y11_re" in lowered or "z11_re" in lowered) and "freq_hz" in lowered:
         return "apsam"
@@ -539,7 +554,8 @@ def detect_format(path) -> str:
         return "ztool"
     if _freq_column(names) is not None and any(_IMTB.match(n.lower()) for n in names):
         return "imtb"
-    raise InputError(f"{path}: cannot tell the format from the content: pass --format "
+    what = "" if ext == ".csv" else f"unknown extension '{ext}' and "
+    raise InputError(f"{path}: {what}cannot tell the format from the content: pass --format "
                      f"({', '.join(FORMATS)}; 'columns' with --columns)")
 
 
@@ -593,7 +609,13 @@ def read_scan_file(path, options: ScanOptions | None = None) -> FrequencyRespons
     if fmt == "apsam":
         if o.mag or o.phase:
             raise InputError(f"{where}: --mag/--phase apply to column-mapped files only")
-        response = io.read_response(path, f1_hz=o.f1_hz, frame=o.frame)
+        try:
+            response = io.read_response(path, f1_hz=o.f1_hz, frame=o.frame)
+        except InputError as exc:
+            if o.f1_hz is not None or o.f1_fallback_hz is None or (
+                    "fundamental frequency" not in str(exc)):
+                raise
+            response = io.read_response(path, f1_hz=o.f1_fallback_hz, frame=o.frame)
         kind = _reconcile(o.kind, response.kind, "kind", where)
         meta = dict(response.meta)
         units = _reconcile(o.units, _units_from_meta(meta, where), "units", where) or "si"
@@ -635,6 +657,15 @@ def read_scan_file(path, options: ScanOptions | None = None) -> FrequencyRespons
         except ValueError:
             raise InputError(f"{where}: '# f1_hz' is not a number") from None
     meta.pop("f1_hz", None)
+    if f1 is None:
+        f1 = o.f1_fallback_hz
+    if f1 is None and fmt == "ztool":
+        # Z-tool's files do not record f1; its own default (f0) is 50 Hz. Said, not hidden.
+        f1 = ZTOOL_DEFAULT_F1_HZ
+        meta["f1_assumed"] = True
+        warnings.warn(f"{where}: a Z-tool file does not record f1; assumed "
+                      f"{ZTOOL_DEFAULT_F1_HZ:g} Hz (Z-tool's default; pass --f1 otherwise)",
+                      stacklevel=2)
     if f1 is None:
         raise InputError(f"{where}: no fundamental frequency (pass --f1 HZ)")
     units = _reconcile(o.units, _units_from_meta(meta, where), "units", where) or "si"

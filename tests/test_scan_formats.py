@@ -117,10 +117,16 @@ def test_ztool_sign_kind_and_units_options(tmp_path, device):
     assert r.meta["base_kv"] == 66.0 and r.meta["units"] == "SI"
 
 
-def test_ztool_needs_f1(tmp_path, device):
+def test_ztool_without_f1_says_it_assumes_50_hz(tmp_path, device):
     p = write_ztool(tmp_path / "z.txt", F_DQ[:5], device.transfer(2j * np.pi * F_DQ[:5]))
-    with pytest.raises(InputError, match=r"z.txt: no fundamental frequency"):
-        read_scan_file(p)
+    with pytest.warns(UserWarning, match=r"z.txt: a Z-tool file does not record f1; assumed "
+                      r"50 Hz"):
+        r = read_scan_file(p)
+    assert r.f1_hz == 50.0 and r.meta["f1_assumed"] is True
+    # any other format without f1 is an error
+    q = write_imtb(tmp_path / "i.csv", F_DQ[:5], device.transfer(2j * np.pi * F_DQ[:5]))
+    with pytest.raises(InputError, match=r"i.csv: no fundamental frequency"):
+        read_scan_file(q, ScanOptions(frame="dq"))
 
 
 def _ztool_text(rows):
