@@ -7,7 +7,9 @@
 * ``tut_idta.png``: DT curves and IDTA diagrams of the same device tuned stable
   (sigma = -0.5 1/s) and unstable (+2 1/s);
 * ``tut_critical_pole.png``: D(jw) near its crossing, the linear model of seed eq.
-  ``D_de`` and where eq. ``damping`` puts the zero, beside the exact zero.
+  ``D_de`` and where eq. ``damping`` puts the zero, beside the exact zero;
+* ``tut_frames.png``: one scan as a dq tool reports it (q lagging d, dq frequency, one side)
+  and the same scan in the MSD after :func:`apsam.frames.to_msd` (both sides of f1).
 
 Every exact number printed (zeros of D) comes from an eigenvalue problem
 (:func:`apsam.synthetic.closed_loop_zeros_msd`), not from the method being illustrated.
@@ -33,7 +35,7 @@ from apsam.plots import plot_bode, plot_dt_curves, plot_idta
 F1_HZ = 50.0
 R_OHM, L_H = 0.05, 2e-3  # series R-L grid, ohm and H
 OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
-NAMES = ("tut_argument_principle", "tut_msd", "tut_idta", "tut_critical_pole")
+NAMES = ("tut_argument_principle", "tut_msd", "tut_idta", "tut_critical_pole", "tut_frames")
 
 
 def plan_hz(step_hz: float = 1.0) -> np.ndarray:
@@ -93,6 +95,34 @@ def fig_msd() -> Figure:
     dev, _ = device(-0.5)
     f = plan_hz()
     return plot_bode(synthetic.admittance_response(dev, f, F1_HZ))
+
+
+def fig_frames() -> tuple[Figure, float]:
+    """One scan in dq-lag (as Z-tool writes it) and in the MSD; returns the figure and the
+    largest relative difference between the mapped MSD and the exact MSD of the device."""
+    from apsam import frames
+
+    dev, _ = device(-0.5)
+    f_dq = np.arange(0.5, 300.0, 0.5)
+    # the dq-lag scan straight from the state-space model: q -> -q flips the off-diagonal
+    y_lag = dev.transfer(2j * np.pi * f_dq) * np.array([[1, -1], [-1, 1]])
+    fp, y_msd = frames.to_msd(f_dq, y_lag, "dq-lag", F1_HZ)
+    exact = synthetic.admittance_msd(dev, fp, F1_HZ)
+    err = float(np.max(np.abs(y_msd - exact)) / np.max(np.abs(exact)))
+    fig = Figure(figsize=(9, 3.4), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2)
+    for (i, j), name in zip(((0, 0), (0, 1), (1, 0), (1, 1)), ("dd", "dq", "qd", "qq"),
+                            strict=True):
+        ax1.semilogy(f_dq, np.abs(y_lag[:, i, j]), label=f"$Y_{{{name}}}$")
+        ax2.semilogy(fp, np.abs(y_msd[:, i, j]), label=f"$Y_{{{i + 1}{j + 1}}}$")
+    ax1.set(xlabel="dq frequency f (Hz)", ylabel="|Y| (S)", title="as a dq tool writes it "
+            "(dq-lag)")
+    ax2.axvline(F1_HZ, color="0.6", lw=0.8, ls=":")
+    ax2.set(xlabel="perturbation frequency fp (Hz)", title="the same scan in the MSD "
+            "(fp = f1 ± f)")
+    ax1.legend(fontsize=7)
+    ax2.legend(fontsize=7)
+    return fig, err
 
 
 def fig_idta() -> tuple[Figure, dict]:
@@ -179,8 +209,11 @@ def main(argv=None) -> int:
     fig_idta_, info = fig_idta()
     fig_cp, cp = fig_critical_pole()
     fig_ap, turns = fig_argument_principle()
+    fig_fr, frames_err = fig_frames()
     print(f"argument principle: {turns:.3f} clockwise turns (Z - P = 2 - 0)")
-    for name, fig in zip(NAMES, (fig_ap, fig_msd(), fig_idta_, fig_cp),
+    print(f"frames: dq-lag scan mapped onto the MSD differs from the exact MSD by "
+          f"{frames_err:.1e} (relative)")
+    for name, fig in zip(NAMES, (fig_ap, fig_msd(), fig_idta_, fig_cp, fig_fr),
                          strict=True):
         fig.savefig(args.out / f"{name}.png", dpi=100)
     for sigma, (a, z) in info.items():
