@@ -22,6 +22,7 @@ Only the project's public API is used: :mod:`apsam.assess` (the fields ``stable`
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -340,8 +341,9 @@ def coupling_view(k: float = 1.0) -> Figure:
     fig = Figure(figsize=(10, 4.0))
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.84, wspace=0.25)
     ax1, ax2 = fig.subplots(1, 2)
-    plot_dt_curves(a, ax=ax1, fmin_hz=20.0, fmax_hz=80.0)
+    plot_dt_curves(a, ax=ax1, fmin_hz=35.0, fmax_hz=65.0)
     plot_idta(a, ax=ax2)
+    ax2.legend(loc="best", fontsize=8)
     cp = a.critical_pole
     cp_txt = "none" if cp is None else f"{cp.real:+.3f} 1/s"
     fig.suptitle(f"coupling x {k:g}: exact rightmost zero {c['exact_zero'].real:+.3f} 1/s "
@@ -448,10 +450,10 @@ def idta_view(sigma: float = -0.5, step_hz: float = 1.0) -> Figure:
     if lv:
         ax2.plot(np.arange(1, len(lv) + 1), lv, "x--", color="tab:purple", ms=8,
                  label="by hand (seed's rule)")
-        ax2.legend(loc="upper right", fontsize=8)
+    ax2.legend(loc="best", fontsize=8)
     fig.suptitle(f"exact zero {c['exact_zero'].real:+.2f} 1/s ({c['exact_rhp_zeros']} RHP); "
                  f"seed rule: {'stable' if c['seed_rule_stable'] else 'unstable'}; "
-                 f"open curve {c['open_turns']:+.2f} turns + arc k/2 = "
+                 f"open curve {c['open_turns']:+.2f} turns + arc and tails = "
                  f"{c['closed_turns']:+.2f}", fontsize=10)
     return fig
 
@@ -537,6 +539,106 @@ def critical_pole_view(step_hz: float = 1.0, noise: float = 0.0, sigma: float = 
     return fig
 
 
+# The same study on the simulated DFIG (needs the simulator)
+SIM = "paper-sim"
+
+
+def sim_plan_hz(step_hz: float = 0.5) -> list[float]:
+    """The seed's bands (10 Hz out to +-1000 Hz, 5 Hz out to +-200 Hz) with ``step_hz`` in
+    [0, 100) Hz, f1 left out (Hz)."""
+    f = np.concatenate([np.arange(-1000.0, -200.0, 10.0), np.arange(-200.0, 0.0, 5.0),
+                        np.arange(0.0, 100.0, step_hz), np.arange(100.0, 200.0, 5.0),
+                        np.arange(200.0, 1000.5, 10.0)])
+    return [float(x) for x in f if abs(x - F1_HZ) > 1e-9]
+
+
+@functools.lru_cache(maxsize=8)
+def sim_sweep(krp: float, step_hz: float = 0.5) -> FrequencyResponse:
+    """Virtual sweep of ``paper-sim`` with the RSC current-loop gain ``krp`` (pu), ``step_hz``
+    in [0, 100) Hz (cached: a slider may come back to a value)."""
+    import emt
+    import sweep
+
+    sc = emt.load_scenario(SIM, overrides=[f"rsc.kp={krp!r}"])
+    return sweep.run_sweep(sc, sim_plan_hz(step_hz), workers=1)
+
+
+def subsample(y: FrequencyResponse, step_hz: float, band_hz=(0.0, 100.0)) -> FrequencyResponse:
+    """Keep the samples outside ``band_hz`` and, inside it, those on a ``step_hz`` grid:
+    a coarser sweep from a finer one (its frequencies are a subset)."""
+    f = y.freq_hz
+    inside = (f >= band_hz[0]) & (f < band_hz[1])
+    on_grid = np.abs(f / step_hz - np.round(f / step_hz)) < 1e-9
+    return y.select(~inside | on_grid)
+
+
+def sim_eigen_zero(krp: float, near: complex) -> complex:
+    """The linearised ``paper-sim``'s rightmost oscillatory mode as an MSD zero on the branch
+    nearest ``near`` (rad/s): the reference for the sweep-based estimates."""
+    import emt
+
+    sc = emt.load_scenario(SIM, overrides=[f"rsc.kp={krp!r}"])
+    ev = complex(emt.closed_loop_eigen(sc).critical_oscillatory().eigenvalue)
+    return msd_zero_of(ev, near)
+
+
+def dfig_estimator_table(krp: float = 0.1, steps: Sequence[float] = (2.0, 1.0, 0.5),
+                         estimators: Sequence[str] = ESTIMATORS) -> list[dict]:
+    """:func:`estimator_table` on the swept ``paper-sim`` DFIG, against its eigenvalue."""
+    import emt
+
+    y = sim_sweep(float(krp), min(0.5, min(steps)))
+    grid = emt.grid_impedance(emt.load_scenario(SIM, overrides=[f"rsc.kp={krp!r}"]))
+    rows = []
+    for step in steps:
+        ys = subsample(y, step)
+        for name in estimators:
+            cp = estimate_critical_pole(ys, grid, estimator=name)
+            zero = None if cp is None else cp.zero
+            ref = None if zero is None else sim_eigen_zero(krp, zero)
+            rows.append({"step_hz": float(step), "estimator": name, "zero": zero,
+                         "exact": ref,
+                         "err_real": None if zero is None else abs(zero.real - ref.real),
+                         "err_imag": None if zero is None else abs(zero.imag - ref.imag)})
+    return rows
+
+
+def dfig_critical_pole_view(krp: float = 0.1, step_hz: float = 1.0) -> Figure:
+    """Callback: the estimators on the swept DFIG at ``krp``: the estimates at ``step_hz``
+    beside the eigenvalue, and every estimator's error at 2, 1 and 0.5 Hz."""
+    rows = dfig_estimator_table(krp)
+    fig = Figure(figsize=(10, 4.0))
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.86, wspace=0.3)
+    ax1, ax2 = fig.subplots(1, 2)
+    markers = dict(zip(ESTIMATORS, "svD^", strict=True))
+    shown = [r for r in rows if r["step_hz"] == float(step_hz) and r["zero"] is not None]
+    refs = {complex(r["exact"]) for r in shown}
+    ax1.plot([z.real for z in refs], [z.imag for z in refs], "o", mfc="none", mec="k", ms=12,
+             label="eigenvalue (linearised model)")
+    for r in shown:
+        ax1.plot([r["zero"].real], [r["zero"].imag], markers[r["estimator"]],
+                 label=r["estimator"])
+    ax1.axvline(0, color="0.3", lw=0.6)
+    ax1.set_xlabel("\u03c3 (1/s)")
+    ax1.set_ylabel("\u03c9 (rad/s)")
+    ax1.set_title(f"paper-sim, Krp = {krp:g}: estimates at {step_hz:g} Hz", fontsize=9)
+    ax1.legend(fontsize=8)
+    ax1.grid(True, lw=0.3)
+    for name in ESTIMATORS:
+        pts = [(r["step_hz"], r["err_real"]) for r in rows
+               if r["estimator"] == name and r["err_real"] is not None]
+        if pts:
+            x, yv = zip(*pts, strict=True)
+            ax2.semilogy(x, np.maximum(yv, 1e-6), markers[name] + "-", label=name)
+    ax2.set_xlabel("sweep interval (Hz)")
+    ax2.set_ylabel("|error of \u03c3| (1/s)")
+    ax2.invert_xaxis()
+    ax2.set_title("error of the real part against the eigenvalue", fontsize=9)
+    ax2.legend(fontsize=8)
+    ax2.grid(True, lw=0.3, which="both")
+    return fig
+
+
 # --------------------------------------------------------------------------------------------
 # Lesson 5: series compensation of paper-hil (needs the simulator)
 # --------------------------------------------------------------------------------------------
@@ -613,6 +715,7 @@ def compensation_view(y: FrequencyResponse, cs_uf: float = 800.0) -> Figure:
     ax1, ax2 = fig.subplots(1, 2)
     plot_dt_curves(a, ax=ax1, fmin_hz=0.0, fmax_hz=15.0)
     plot_idta(a, ax=ax2)
+    ax2.legend(loc="best", fontsize=8)
     cp = c["critical_pole"]
     cp_txt = "none" if cp is None else f"{cp.real:+.3f} {cp.imag:+.2f}j 1/s"
     fig.suptitle(f"Cs = {cs_uf:g} uF: critical pole {cp_txt}", fontsize=10)

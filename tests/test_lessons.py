@@ -295,3 +295,34 @@ def test_hil_boundary_from_eigen_brackets_the_sign_change():
     pytest.importorskip("emt")
     cs = lessons.hil_boundary_from_eigen(800.0, 1000.0, tol_uf=2.0)
     assert lessons.hil_eigen_sigma(cs + 3.0).real < 0 < lessons.hil_eigen_sigma(cs - 3.0).real
+
+
+# --------------------------------------------------------------------------------------------
+# lesson 4 on the simulated DFIG
+# --------------------------------------------------------------------------------------------
+def test_subsample_keeps_the_coarser_grid():
+    f = np.array([-20.0, 0.0, 0.5, 1.0, 1.5, 2.0, 99.5, 100.0, 105.0])
+    resp = synthetic.admittance_response(lessons.coupling_device(), f, lessons.F1_HZ)
+    assert list(lessons.subsample(resp, 1.0).freq_hz) == [-20.0, 0.0, 1.0, 2.0, 100.0, 105.0]
+    assert list(lessons.subsample(resp, 2.0).freq_hz) == [-20.0, 0.0, 2.0, 100.0, 105.0]
+
+
+def test_sim_plan_holds_the_coarser_plans():
+    fine = set(lessons.sim_plan_hz(0.5))
+    assert set(lessons.sim_plan_hz(1.0)) <= fine and set(lessons.sim_plan_hz(2.0)) <= fine
+    assert 50.0 not in fine
+
+
+def test_dfig_estimates_against_the_eigenvalue():
+    emt = pytest.importorskip("emt")
+    rows = lessons.dfig_estimator_table(0.1)
+    sc = emt.load_scenario("paper-sim", overrides=["rsc.kp=0.1"])
+    ev = emt.closed_loop_eigen(sc).critical_oscillatory().eigenvalue
+    w1 = 2 * np.pi * 50
+    for r in rows:
+        # the reference is the eigenvalue on one of its two MSD branches
+        assert r["exact"].real == pytest.approx(ev.real)
+        assert min(abs(r["exact"].imag - (w1 + s * abs(ev.imag))) for s in (1, -1)) < 1e-6
+    # 0.02 1/s: 2 % of the 0.85 1/s growth rate, the sweep's own accuracy at 0.5-2 Hz
+    assert all(r["err_real"] < 0.02 for r in rows if r["estimator"] == "yfit")
+    assert isinstance(lessons.dfig_critical_pole_view(0.1, 2.0), Figure)
