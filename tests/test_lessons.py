@@ -326,3 +326,32 @@ def test_dfig_estimates_against_the_eigenvalue():
     # 0.02 1/s: 2 % of the 0.85 1/s growth rate, the sweep's own accuracy at 0.5-2 Hz
     assert all(r["err_real"] < 0.02 for r in rows if r["estimator"] == "yfit")
     assert isinstance(lessons.dfig_critical_pole_view(0.1, 2.0), Figure)
+
+
+# --------------------------------------------------------------------------------------------
+# lesson 5 on the swept paper-hil DFIG
+# --------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def hil_scan():
+    pytest.importorskip("emt")
+    return lessons.hil_sweep("seed", workers=1)
+
+
+@pytest.mark.slow
+def test_compensation_verdicts_against_the_eigenvalues(hil_scan):
+    rows = lessons.compensation_table(hil_scan, (1000.0, 800.0))
+    assert [r["eigen_stable"] for r in rows] == [True, False]
+    for r in rows:
+        assert r["stable"] is r["eigen_stable"]
+        # 0.01 1/s: 2-5 % of the margins (-0.22 and +0.42 1/s), the sweep's accuracy
+        assert r["critical_pole"].real == pytest.approx(r["eigen_zero"].real, abs=0.01)
+        assert r["critical_pole"].imag == pytest.approx(r["eigen_zero"].imag, abs=0.1)
+    fig = lessons.compensation_view(hil_scan, 800.0)
+    assert "Cs = 800 uF" in fig._suptitle.get_text()
+
+
+@pytest.mark.slow
+def test_boundary_from_the_sweep_against_the_eigenvalues(hil_scan):
+    cs = lessons.hil_boundary_from_sweep(hil_scan, 800.0, 1000.0, tol_uf=1.0)
+    ref = lessons.hil_boundary_from_eigen(800.0, 1000.0, tol_uf=1.0)
+    assert cs == pytest.approx(ref, abs=5.0)  # 5 uF: 2.5 % of the bracket
