@@ -10,8 +10,8 @@ default values (the static fallback), so every notebook also runs without widget
 It lives in the package (not beside the notebooks) so that a notebook imports it wherever it
 is opened from, with no path manipulation, and an installed ``apsam`` brings its lessons
 along. Like the rest of :mod:`apsam` it does not import :mod:`emt` or :mod:`sweep` at module
-level: only the lesson on series compensation (the ``hil_*`` functions) needs the
-simulator, and imports it when called.
+level: only the lessons on the simulated DFIG (the ``sim_*``, ``dfig_*``, ``hil_*`` and
+``compensation_*`` functions) need the simulator, and import it when called.
 
 Only the project's public API is used: :mod:`apsam.assess` (the fields ``stable``,
 ``rhp_zeros``, ``resolved``, ``warnings``, ``critical_pole``, ``crossings``),

@@ -7,6 +7,8 @@ compensation lesson the linearised EMT model's eigenvalues.
 """
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -15,6 +17,14 @@ from matplotlib.figure import Figure
 from apsam import idta, lessons, synthetic
 from apsam.crossings import crossings
 from apsam.msd import dq_to_msd
+
+
+def test_import_loads_no_simulator():
+    code = ("import sys, apsam.lessons; "
+            "print(sorted(m for m in ('emt', 'sweep', 'numba') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
 
 
 # --------------------------------------------------------------------------------------------
