@@ -33,6 +33,7 @@ from matplotlib.figure import Figure
 from . import synthetic
 from .assess import assess
 from .critical_pole import estimate_critical_pole
+from .determinant import determinant
 from .grid import SeriesRLC
 from .plots import plot_dt_curves, plot_idta
 from .response import FrequencyResponse
@@ -419,19 +420,24 @@ def closing_turns(d: np.ndarray, k: int) -> float:
 def idta_case(sigma: float = -0.5, step_hz: float = 1.0) -> dict:
     """Lesson 3's numbers for the device with rightmost zero ``sigma`` (1/s).
 
-    The seed's crossings and levels by hand, the seed rule's verdict, the clockwise turns of
-    the *open* sampled curve, the end degree k, the turns of the closed curve (data + the
-    arc's k/2) and, beside them, :func:`apsam.assess.assess` and the exact count.
+    The samples ``freq_hz`` (Hz) and ``d`` of D, the seed's crossings and levels by hand, the
+    seed rule's verdict, the clockwise turns of the *open* sampled curve, the end degree k,
+    the turns of the closed curve (data + the arc's k/2 + the short tails) and, beside them,
+    :func:`apsam.assess.assess` and the exact count.
     """
     dev, z = lesson_device(sigma)
     resp = synthetic.admittance_response(dev, plan_hz(step_hz), F1_HZ)
     a = assess(resp, lesson_grid())
-    d = a.d
-    cross = seed_crossings(a.freq_hz, d)
+    # D computed here from the samples (no axis poles on an R-L grid, both sides sampled), so
+    # the hand count does not depend on what the assessment keeps
+    f = resp.freq_hz
+    d = determinant(resp, lesson_grid())
+    cross = seed_crossings(f, d)
     levels = hand_levels([t for _, t in cross])
-    k = end_degree_estimate(a.freq_hz, d)
+    k = end_degree_estimate(f, d)
     open_turns = clockwise_turns(d, closed=False)
-    return {"assessment": a, "exact_zero": complex(z), "exact_rhp_zeros": exact_rhp_zeros(dev),
+    return {"assessment": a, "freq_hz": f, "d": d,
+            "exact_zero": complex(z), "exact_rhp_zeros": exact_rhp_zeros(dev),
             "crossings": cross, "levels": levels, "seed_rule_stable": seed_rule_stable(levels),
             "open_turns": open_turns, "degree": k,
             "closed_turns": open_turns + closing_turns(d, round(k))}

@@ -196,9 +196,10 @@ def test_seed_crossing_frequency_of_a_linear_d():
 
 
 def test_seed_crossings_agree_with_apsam_where_no_refinement_is_needed():
-    a = lessons.idta_case(-0.5, 1.0)["assessment"]
-    mine = lessons.seed_crossings(a.freq_hz, a.d)
-    theirs = crossings(a.freq_hz, a.d)
+    c = lessons.idta_case(-0.5, 1.0)
+    mine = lessons.seed_crossings(c["freq_hz"], c["d"])
+    theirs = crossings(c["freq_hz"], c["d"])
+    assert [x.type for x in c["assessment"].crossings] == [x.type for x in theirs]
     assert [t for _, t in mine] == [c.type for c in theirs]
     assert np.allclose([f for f, _ in mine], [c.freq_hz for c in theirs], atol=1e-9)
 
