@@ -42,6 +42,12 @@ def test_static_env_turns_widgets_off(monkeypatch):
     assert lessons.widgets_available() is False
 
 
+def test_no_ipywidgets_means_static(monkeypatch):
+    monkeypatch.delenv(lessons.STATIC_ENV, raising=False)
+    monkeypatch.setitem(sys.modules, "ipywidgets", None)  # import raises ImportError
+    assert lessons.widgets_available() is False
+
+
 def test_static_fallback_calls_the_callback_at_the_defaults(capsys):
     out = lessons.interactive(_callback, CONTROLS, use_widgets=False, show=False, data=7)
     assert out == {"a": 1.5, "b": "y", "data": 7}
