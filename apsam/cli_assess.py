@@ -337,8 +337,11 @@ def run(args) -> int:
     device, is_example, notes = _read_device(args)
     grid, grid_text = _build_grid(args, device, is_example)
     if args.scenario is not None:  # ratings of the scenario's operating point (emt.ratings)
-        notes.extend(importlib.import_module("emt.ratings").scenario_warnings(
-            args.scenario, args.sets, strict=args.strict))
+        try:
+            notes.extend(importlib.import_module("emt.ratings").scenario_warnings(
+                args.scenario, args.sets, strict=args.strict))
+        except ModuleNotFoundError:  # an emt without ratings (or a stand-in): no check
+            pass
     try:
         assess_module = importlib.import_module("apsam.assess")
     except ModuleNotFoundError as exc:

@@ -1,8 +1,15 @@
 """``apsam simulate`` and ``apsam linearize`` (registered by :mod:`apsam.cli`).
 
 * ``apsam simulate --scenario NAME|FILE [--set k=v]... [--t-end S] [--event k=v@t]...
-  [--out DIR] [--json] [--force]``: waveforms to ``DIR/waveforms.npz``, ``.csv`` and a PNG
-  (phase-A current, P, Q, V_dc, PLL frequency).
+  [--decimate N] [--record CH,...] [--memory-mb MB] [--out DIR] [--json] [--force]
+  [--strict]``: waveforms to ``DIR/waveforms.npz``, ``.csv`` and a PNG (phase-A current,
+  P, Q, V_dc, PLL frequency) when the record fits the memory budget; otherwise streamed to
+  ``DIR/waveforms/`` in NPZ parts (:mod:`emt.recording`) with an envelope PNG and no CSV.
+  The record's size is estimated first; a run the disk cannot hold, or of more than
+  :data:`MAX_STEPS` steps, is refused (exit 2). SIGINT/SIGTERM stop the run at the end of
+  a part; the record then says ``interrupted`` and where (exit 130).
+* ``linearize`` and ``simulate`` list the operating point's ratings warnings
+  (:mod:`emt.ratings`) under ``warnings``; ``--strict`` makes them errors (exit 2).
 * ``apsam linearize --scenario ... [--set ...] [--json]``: eigenvalues (dq frame), the
   critical pole (stationary frame), modes with participation factors, the scenario's notes.
 * ``apsam linearize ... --admittance --freqs SPEC --out FILE.csv [--force]``: the exact

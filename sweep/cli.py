@@ -29,7 +29,6 @@ from pathlib import Path
 from apsam.cli_common import add_executor, add_scenario, add_workers, check_executor
 from apsam.errors import InputError
 from apsam.io import write_response
-from emt.ratings import add_strict_option, scenario_warnings
 
 from .checkpoint import partial_path
 from .core import run_sweep
@@ -84,7 +83,8 @@ def register(subparsers) -> None:
                    help="the device's default step and the plan's window in every run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
-    add_strict_option(p)
+    p.add_argument("--strict", action="store_true", help="the operating point's ratings "
+                   "and validity warnings (emt.ratings) are errors (exit 2)")
     p.add_argument("--out", required=True, metavar="FILE", help="output .csv or .npz")
     p.set_defaults(func=run)
 
@@ -133,6 +133,8 @@ def run(args) -> int:
     elif args.plan is not None or args.freqs is not None:
         raise InputError("--adaptive starts from a uniform plan: use --df/--fmin/--fmax, "
                          "not --plan or --freqs")
+
+    from emt.ratings import scenario_warnings
 
     from .rig import as_rig
 
