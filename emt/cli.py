@@ -103,7 +103,7 @@ def run_simulate(args) -> int:
     """``apsam simulate``."""
     from .equilibrium import operating_point
     from .events import parse_event
-    from .ratings import check_operating_point
+    from .ratings import format_checks, operating_report
     from .recording import MEMORY_BUDGET_BYTES, check_disk
     from .simulation import estimate_record
 
@@ -136,7 +136,7 @@ def run_simulate(args) -> int:
             parts_dir = out / "waveforms"
             files = {"record": parts_dir, "png": out / "waveforms.png"}
     op = operating_point(scenario)
-    op_warnings = check_operating_point(scenario, op, strict=args.strict)
+    op_checks, op_warnings = operating_report(scenario, op, strict=args.strict)
     for w in op_warnings:
         print(f"apsam simulate: warning: {w}", file=sys.stderr)
     where = (f" to {parts_dir} in parts" if parts_dir else
@@ -155,7 +155,8 @@ def run_simulate(args) -> int:
               "status": summary.status, "diverged": summary.diverged_state is not None,
               "diverged_state": summary.diverged_state, "t_stop": summary.t_stop,
               "dc_energy_error": summary.dc_energy_error,
-              "warnings": op_warnings + run_warnings,
+              "warnings": op_warnings + run_warnings, "ratings": op_checks,
+              "extremes": dict(summary.extremes),
               "record": {"rows": summary.rows, "channels": len(est.channels) + 1,
                          "bytes": summary.rows * (len(est.channels) + 1) * 8,
                          "decimate": est.decimate,
@@ -169,6 +170,8 @@ def run_simulate(args) -> int:
                 print("warnings:" + ("" if value else " none"))
                 for w in value:
                     print(f"  - {w}")
+            elif key == "ratings":
+                print(f"ratings: {format_checks(value)}")
             else:
                 print(f"{key}: {value}")
     if summary.status == "interrupted":
@@ -316,10 +319,10 @@ def run_linearize(args) -> int:
     from apsam.io import write_csv
 
     from .linearize import device_admittance, linearize_report
-    from .ratings import check_operating_point
+    from .ratings import format_checks, operating_report
 
     scenario = _scenario(args)
-    op_warnings = check_operating_point(scenario, strict=args.strict)
+    op_checks, op_warnings = operating_report(scenario, strict=args.strict)
     for w in op_warnings:
         print(f"apsam linearize: warning: {w}", file=sys.stderr)
     if args.admittance:
@@ -339,6 +342,7 @@ def run_linearize(args) -> int:
         return 0
     report = linearize_report(scenario)
     report["warnings"] = op_warnings
+    report["ratings"] = op_checks
     if args.json:
         print(json.dumps(report))
         return 0
@@ -359,6 +363,7 @@ def run_linearize(args) -> int:
               f"zeta {md['damping_ratio']:8.5f}  [{top}]")
     print("assumptions:")
     print(_fmt_notes(report["notes"]))
+    print(f"ratings: {format_checks(op_checks)}")
     print("warnings:" + ("" if op_warnings else " none"))
     for w in op_warnings:
         print(f"  - {w}")

@@ -198,10 +198,29 @@ def check_operating_point(scenario, op=None, *, ratings: Ratings | None = None,
     InputError
         With ``strict=True``, if any limit is exceeded (the message lists them all).
     """
-    found = [c.message() for c in operating_checks(scenario, op, ratings) if not c.ok]
+    return operating_report(scenario, op, ratings=ratings, strict=strict)[1]
+
+
+def operating_report(scenario, op=None, *, ratings: Ratings | None = None,
+                     strict: bool = False) -> tuple[list[dict], list[str]]:
+    """``(checks, warnings)``: every check as JSON (name, value, limit, unit, ok) and the
+    named warnings of :func:`check_operating_point` (``strict`` as there)."""
+    checks = operating_checks(scenario, op, ratings)
+    found = [c.message() for c in checks if not c.ok]
     if strict and found:
         raise InputError("--strict: " + "; ".join(found))
-    return found
+    return [c.to_json() for c in checks], found
+
+
+def format_checks(checks: list[dict]) -> str:
+    """One line of :func:`operating_report`'s checks: ``name value/limit unit``."""
+    parts = []
+    for c in checks:
+        lim = c["limit"]
+        lim = f"{lim[0]:g}..{lim[1]:g}" if isinstance(lim, list) else f"{lim:g}"
+        unit = "" if c["unit"] == "1" else f" {c['unit']}"
+        parts.append(f"{c['name']} {c['value']:.3g}{unit} (limit {lim}){'' if c['ok'] else ' !'}")
+    return ", ".join(parts)
 
 
 def run_extremes(x: np.ndarray, aux: np.ndarray, ratings: Ratings | None = None) -> dict:

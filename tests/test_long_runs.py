@@ -167,3 +167,33 @@ def test_cli_streams_parts_and_reads_back(case, tmp_path, capsys):
     small = read_waveforms(tmp_path / "small")
     assert small.status == "complete" and small.t.size == 251
     assert np.diff(small.t)[0] == pytest.approx(40e-6)
+
+
+def test_interrupted_cli_run_leaves_a_readable_record(tmp_path):
+    # SIGINT (Ctrl-C) while parts are being written: exit 130, a one-line note of where it
+    # stopped, and a record whose manifest says "interrupted" at that time
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "apsam.cli", "simulate", "--scenario",
+                             "paper-sim", "--t-end", "600", "--memory-mb", "1", "--record",
+                             "i_a,v_dc", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    manifest = out / "waveforms" / "manifest.json"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if manifest.is_file() and len(json.loads(manifest.read_text())["parts"]) >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    meta = read_meta(out)
+    assert meta["status"] == "interrupted" and 0 < meta["t_stop"] < 600
+    assert f"interrupted at t = {meta['t_stop']:.6g} s" in err
+    back = read_waveforms(out, "v_dc")
+    assert back.t[-1] == meta["t_stop"] and back.t.size == meta["rows"]

@@ -83,7 +83,10 @@ def test_run_warnings_and_bad_ratings():
 @pytest.mark.parametrize(("override", "expected"), BAD)
 def test_linearize_and_simulate_report_and_strict(override, expected, capsys, tmp_path):
     assert main(["linearize", "--scenario", "paper-sim", "--set", override, "--json"]) == 0
-    assert expected in _names(json.loads(capsys.readouterr().out)["warnings"])
+    rep = json.loads(capsys.readouterr().out)
+    assert expected in _names(rep["warnings"])
+    # the report lists every quantity; exactly the warned ones are not ok
+    assert {c["name"] for c in rep["ratings"] if not c["ok"]} == _names(rep["warnings"])
     assert main(["linearize", "--scenario", "paper-sim", "--set", override]) == 0
     out = capsys.readouterr().out
     assert f"  - {expected}:" in out.split("warnings:")[1]
