@@ -139,13 +139,33 @@ def test_notebook_runs_with_widgets(path, kernel_path, monkeypatch, record_prope
     assert views
 
 
-def test_render_one_notebook_to_html(tmp_path, kernel_path, monkeypatch):
-    pytest.importorskip("nbconvert")
+def load_render():
     sys.path.insert(0, str(NB_DIR))
     try:
         import render
     finally:
         sys.path.remove(str(NB_DIR))
+    return render
+
+
+def test_strip_removes_outputs(tmp_path):
+    render = load_render()
+    nb = nbformat.read(LESSONS[0], as_version=4)
+    code = next(c for c in nb.cells if c.cell_type == "code")
+    code.outputs = [nbformat.v4.new_output("stream", name="stdout", text="x")]
+    code.execution_count = 4
+    nb.metadata["widgets"] = {"state": {}}
+    path = tmp_path / "dirty.ipynb"
+    nbformat.write(nb, path)
+    assert stripped_problems(path.read_text())
+    assert render.strip([path]) == [path]
+    assert stripped_problems(path.read_text()) == []
+    assert render.strip([path]) == []  # nothing left to change: the file is not rewritten
+
+
+def test_render_one_notebook_to_html(tmp_path, kernel_path, monkeypatch):
+    pytest.importorskip("nbconvert")
+    render = load_render()
     monkeypatch.setenv("JUPYTER_PATH", str(kernel_path))
     monkeypatch.setenv("APSAM_LESSONS_STATIC", "1")
     src = NB_DIR / "01_argument_principle.ipynb"

@@ -8,6 +8,10 @@ static figures (``APSAM_LESSONS_STATIC=1``), since a static page cannot run slid
 Needs ``nbconvert``, ``nbclient`` and ``ipykernel`` (``pip install "apsam[teach]"``).
 
 Usage: ``python3 docs/notebooks/render.py [--out DIR] [--force] [NOTEBOOK ...]``
+
+After editing a lesson in Jupyter, ``python3 docs/notebooks/render.py --strip`` removes its
+outputs, execution counts and saved widget state in place, as ``tests/test_notebooks.py``
+requires of the committed files.
 """
 
 from __future__ import annotations
@@ -64,6 +68,27 @@ def render(notebooks, out: Path, force: bool = False) -> list[tuple[Path, float]
     return done
 
 
+def strip(notebooks) -> list[Path]:
+    """Remove outputs, execution counts and saved widget state in place; returns the files
+    that changed."""
+    import nbformat
+
+    changed = []
+    for path in map(Path, notebooks):
+        nb = nbformat.read(path, as_version=4)
+        before = nbformat.writes(nb)
+        for cell in nb.cells:
+            if cell.cell_type == "code":
+                cell.outputs = []
+                cell.execution_count = None
+        nb.metadata.pop("widgets", None)
+        if nbformat.writes(nb) != before:
+            nbformat.write(nb, path)
+            changed.append(path)
+            print(f"stripped {path}")
+    return changed
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("notebooks", nargs="*", type=Path,
@@ -71,8 +96,13 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT,
                     help="output directory (default docs/build/notebooks)")
     ap.add_argument("--force", action="store_true", help="overwrite existing HTML files")
+    ap.add_argument("--strip", action="store_true",
+                    help="instead of rendering, remove the notebooks' outputs in place")
     args = ap.parse_args(argv)
     notebooks = args.notebooks or sorted(HERE.glob("[0-9][0-9]_*.ipynb"))
+    if args.strip:
+        strip(notebooks)
+        return 0
     render(notebooks, args.out, args.force)
     return 0
 
