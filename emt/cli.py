@@ -139,6 +139,9 @@ def run_simulate(args) -> int:
     op_checks, op_warnings = operating_report(scenario, op, strict=args.strict)
     for w in op_warnings:
         print(f"apsam simulate: warning: {w}", file=sys.stderr)
+    if args.out and args.force:
+        # an earlier run's record in the other layout would be the one read_waveforms finds
+        _drop_other_layout(Path(args.out), in_memory)
     where = (f" to {parts_dir} in parts" if parts_dir else
              f" to {files['npz']}" if files else " (nothing kept: no --out)")
     print(f"apsam simulate: {est.describe()}{where}", file=sys.stderr)
@@ -189,6 +192,17 @@ def run_simulate(args) -> int:
 #: one core here (2 s of paper-sim, 1e5 steps, in 0.04 s of CPU), so 1e11 steps are about
 #: half a day of computing.
 MAX_STEPS = 10**11
+
+
+def _drop_other_layout(out: Path, in_memory: bool) -> None:
+    from .recording import MANIFEST, remove_parts
+
+    if in_memory:
+        if (out / "waveforms" / MANIFEST).exists():
+            remove_parts(out / "waveforms")
+    else:
+        for ext in ("npz", "csv"):
+            (out / f"waveforms.{ext}").unlink(missing_ok=True)
 
 
 def _parse_record(text):

@@ -161,6 +161,13 @@ def test_cli_streams_parts_and_reads_back(case, tmp_path, capsys):
     assert main(args) == 2  # exists
     assert main([*args, "--force"]) == 0
     capsys.readouterr()
+    # --force into the other layout removes the earlier one (the reader would find it)
+    short = ["simulate", "--scenario", "paper-sim", "--t-end", "0.01", "--out", str(out)]
+    assert main([*short, "--force"]) == 0
+    assert not (out / "waveforms" / "manifest.json").exists()
+    assert read_waveforms(out).t.size == 101
+    assert main([*args, "--force"]) == 0 and not (out / "waveforms.npz").exists()
+    capsys.readouterr()
     # the in-memory layout reads through the same reader
     assert main(["simulate", "--scenario", "paper-sim", "--t-end", "0.01", "--decimate", "2",
                  "--out", str(tmp_path / "small")]) == 0
