@@ -682,7 +682,7 @@ def msd_zero_of(eigenvalue: complex, near: complex, f1_hz: float = F1_HZ) -> com
     return min(pair, key=lambda z: abs(z.imag - complex(near).imag))
 
 
-def hil_eigen_sigma(cs_uf: float) -> complex:
+def hil_eigenvalue(cs_uf: float) -> complex:
     """The rightmost oscillatory eigenvalue of the linearised ``paper-hil`` (dq frame, 1/s and
     rad/s): the truth the sweep-based verdict is judged against."""
     import emt
@@ -704,7 +704,7 @@ def compensation_table(y: FrequencyResponse, cs_list: Sequence[float]) -> list[d
     rows = []
     for cs in cs_list:
         row = compensation_case(y, cs)
-        ev = hil_eigen_sigma(cs)
+        ev = hil_eigenvalue(cs)
         row["eigen_zero"] = (msd_zero_of(ev, row["critical_pole"])
                              if row["critical_pole"] is not None else None)
         row["eigen_stable"] = ev.real < 0
@@ -768,4 +768,4 @@ def hil_boundary_from_sweep(y: FrequencyResponse, lo_uf: float = 800.0, hi_uf: f
 def hil_boundary_from_eigen(lo_uf: float = 800.0, hi_uf: float = 1000.0,
                             tol_uf: float = 2.0) -> float:
     """The same boundary (uF) from the linearised model's eigenvalues (the reference)."""
-    return boundary(lambda cs: hil_eigen_sigma(cs).real, lo_uf, hi_uf, tol_uf)
+    return boundary(lambda cs: hil_eigenvalue(cs).real, lo_uf, hi_uf, tol_uf)

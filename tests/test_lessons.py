@@ -311,7 +311,7 @@ def test_hil_grid_follows_cs():
 def test_hil_boundary_from_eigen_brackets_the_sign_change():
     pytest.importorskip("emt")
     cs = lessons.hil_boundary_from_eigen(800.0, 1000.0, tol_uf=2.0)
-    assert lessons.hil_eigen_sigma(cs + 3.0).real < 0 < lessons.hil_eigen_sigma(cs - 3.0).real
+    assert lessons.hil_eigenvalue(cs + 3.0).real < 0 < lessons.hil_eigenvalue(cs - 3.0).real
 
 
 # --------------------------------------------------------------------------------------------
