@@ -30,6 +30,7 @@ SUBCOMMAND_MODULES = (
     "apsam.cli_validate",
     "apsam.cli_reproduce",
     "apsam.cli_convert",
+    "apsam.cli_margin",
 )
 
 
