@@ -140,7 +140,10 @@ def run(args) -> int:
 
     rig = as_rig(args.scenario, tuple(args.overrides))
     # ratings and validity of the operating point (emt.ratings): stderr and meta["warnings"]
-    rating_warnings = scenario_warnings(args.scenario, args.overrides, strict=args.strict)
+    # (EMT devices only: the toy has no ratings; the rig's scenario and operating point are
+    # reused, not loaded and solved a second time)
+    rating_warnings = (scenario_warnings(rig.device, strict=args.strict, op=rig.op)
+                       if rig.meta.get("device") == "emt" else [])
     for w in rating_warnings:
         print(f"apsam sweep: warning: {w}", file=sys.stderr)
     common = dict(amplitude=args.amplitude, settle_s=args.settle, workers=args.workers,
