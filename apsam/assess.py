@@ -46,11 +46,15 @@ import numpy as np
 
 from . import crossings as cr
 from . import idta
+from .critical_pole import estimate_critical_pole
 from .determinant import FORMS, det2, determinant_from_matrices
 from .errors import InputError
 from .gnc import gnc_details
+from .model_route import ModelRoute, model_route
+from .noise import estimate_noise_rel
 from .response import FREQ_ATOL_HZ, FrequencyResponse, invert_matrix
-from .results import Assessment, UnresolvedInterval
+from .results import Assessment, CriticalPole, UnresolvedInterval
+from .verdict import decide, path_count
 
 #: Fewest samples an assessment accepts: the crossings, the end slopes (outer 20 % of each
 #: end) and the interpolation checks need a handful on each side of f1.
@@ -194,52 +198,48 @@ def _needs_mirror(freq_hz: np.ndarray, f1_hz: float) -> bool:
     return bool(outside.mean() > 0.5)
 
 
-def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimator=None,
-           noise_rel: float = 0.0, complete_mirror="auto") -> Assessment:
-    """Assess the stability of a device on a grid with the APSAM criterion.
+@dataclasses.dataclass(frozen=True)
+class Prepared:
+    """The samples an assessment works on (:func:`prepare`).
 
-    Parameters
+    Attributes
     ----------
-    device : FrequencyResponse
-        Device admittance (S) or impedance (ohm, inverted first), MSD.
-    grid : SeriesRLC or MeasuredGrid
-        Anything with ``impedance(freq_hz, f1_hz)`` (ohm, ``(n, 2, 2)``); ``axis_poles_hz(f1_hz)``
-        (Hz; none if absent) and ``describe()`` are used when present.
-    form : {"admittance", "impedance"}
-        ``det(I + Z_grid Y_DFIG)`` or ``det(I + Z_DFIG Y_grid)``.
-    estimator : str, optional
-        Critical-pole estimator name, passed on to
-        :func:`apsam.critical_pole.estimate_critical_pole`.
-    noise_rel : float
-        Declared relative noise (one standard deviation) of every entry of the device data;
-        widens the uncertainty band of the path near the origin.
-    complete_mirror : {"auto", True, False}
-        Add the mirror-frequency samples ``Y(2 f1 - f) = P conj(Y(f)) P``; "auto" does so when
-        the data are one-sided.
-
-    Returns
-    -------
-    Assessment
-        ``freq_hz`` and ``d`` are the samples assessed: D with the axis-pole factor applied
-        (module docstring), at the device frequencies kept. ``extra["seed_rule_stable"]``
-        tells what the seed's rule "last IDTA within the first +-1" alone would say; it
-        differs from ``stable`` when D grows like ``s^k`` (``extra["end_degree"]``, k > 0) at
-        the range ends, whose closing arc adds k/2 clockwise turns (:mod:`apsam.idta`).
-
-    Raises
-    ------
-    InputError
-        For a bad ``form``, ``noise_rel`` or ``complete_mirror``, or too few samples.
+    y : FrequencyResponse
+        Device admittance (S, MSD), mirror-completed where needed, without the samples at
+        the grid's axis poles.
+    poles : tuple of float
+        The grid's axis poles, Hz; ``alphas`` their indentation constants (rad/s).
+    z : ndarray, shape (n, 2, 2)
+        Grid impedance at ``y.freq_hz`` (ohm).
+    factor : ndarray, shape (n,)
+        The axis-pole factor (ones in the impedance form or without poles).
+    d_raw, d : ndarray, shape (n,)
+        D untreated and with ``factor`` applied.
+    notes : list of str
+        What was done to the data.
     """
-    if form not in FORMS:
-        raise InputError(f"form must be 'admittance' or 'impedance', got {form!r}")
-    if not (np.isfinite(noise_rel) and noise_rel >= 0):
-        raise InputError(f"noise_rel must be a number >= 0, got {noise_rel!r}")
-    if complete_mirror not in ("auto", True, False):
-        raise InputError(f"complete_mirror must be 'auto', True or False, got "
-                         f"{complete_mirror!r}")
+
+    y: FrequencyResponse
+    poles: tuple[float, ...]
+    alphas: tuple[float, ...]
+    z: np.ndarray
+    factor: np.ndarray
+    d_raw: np.ndarray
+    d: np.ndarray
+    notes: list[str]
+
+    @property
+    def f(self) -> np.ndarray:
+        return self.y.freq_hz
+
+    @property
+    def f1(self) -> float:
+        return float(self.y.f1_hz)
+
+
+def prepare(device: FrequencyResponse, grid, form: str, complete_mirror) -> Prepared:
+    """Step 1: admittance, mirror completion, axis-pole samples dropped, D and its factor."""
     notes: list[str] = []
-    unresolved: list[UnresolvedInterval] = []
     y = device if device.kind == "admittance" else device.inverted()
     f1 = y.f1_hz
     if len(y) < 2:
@@ -274,131 +274,204 @@ def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimat
         factor = axis_pole_factor(f, poles, alphas)
     else:
         factor = np.ones(f.size, dtype=complex)
-    noise = noise_rel * d_noise_std(z, y.matrix, form) * np.abs(factor)
-    d = d_raw * factor
+    return Prepared(y, poles, alphas, z, factor, d_raw, d_raw * factor, notes)
 
-    # -- crossings, IDTA, winding ---------------------------------------------------------
-    # crossings of the path with the higher-order interpolant inserted where the chord
-    # passes close by the origin; their intervals refer to the original samples
-    f_ref, d_ref = cr.refine_path(f, d)
-    cross = [dataclasses.replace(c, interval=int(np.clip(np.searchsorted(f, c.freq_hz) - 1, 0,
-                                                         f.size - 2)))
-             for c in cr.crossings(f_ref, d_ref)]
+
+@dataclasses.dataclass(frozen=True)
+class PathReading:
+    """Step 2, the sampled trajectory: crossings, IDTA, winding and what it cannot settle.
+
+    Attributes
+    ----------
+    count : int or None
+        RHP zeros by the winding (None when the winding is net counter-clockwise or the
+        impedance form's correction cannot be read).
+    hard : list of str
+        Problems no model can mend (the path through the origin, an axis skipped, the
+        impedance form's correction unclear, RHP poles).
+    ambiguous : list of UnresolvedInterval
+        Intervals where the path's side of the origin is within its uncertainty.
+    """
+
+    crossings: list
+    levels: np.ndarray
+    region: tuple[int, int]
+    wind: idta.Winding
+    count: int | None
+    hard: list[str]
+    ambiguous: list[UnresolvedInterval]
+    notes: list[str]
+
+
+def read_path(prep: Prepared, form: str, noise_rel: float) -> PathReading:
+    """Step 2: the winding of the samples and the seed's IDTA reading (module docstring)."""
+    f, d, f1 = prep.f, prep.d, prep.f1
+    cross, wind = path_count(f, d, f1)
     types = np.array([c.type for c in cross], dtype=int)
     levels = np.array([c.level for c in cross], dtype=int)
-    region = idta.stable_region(levels)
-    wind = idta.winding(f_ref, d_ref, types, f1)
-    resolved = True
+    hard: list[str] = []
+    notes: list[str] = []
     if (types == 0).any() or np.any(d == 0):
-        resolved = False
         at = [c.freq_hz for c in cross if c.type == 0]
-        notes.append("D passes through the origin (a zero on the jw-axis, marginal stability)"
-                     + (f" near {at[0]:g} Hz" if at else ""))
+        hard.append("D passes through the origin (a zero on the jw-axis, marginal stability)"
+                    + (f" near {at[0]:g} Hz" if at else ""))
     for k in idta.level_skips(types):
-        resolved = False
         lo, hi = cross[k - 1].interval, cross[k].interval
-        unresolved.append(UnresolvedInterval(float(f[lo]), float(f[hi + 1]),
-                                             "the crossing sequence skips an axis (level "
-                                             "jump of 2): the side of the origin is unknown"))
+        hard.append(f"the crossing sequence skips an axis in [{f[lo]:g}, {f[hi + 1]:g}] Hz "
+                    "(level jump of 2): the side of the origin is unknown")
+    noise = noise_rel * d_noise_std(prep.z, prep.y.matrix, form) * np.abs(prep.factor)
     amb = cr.ambiguous_intervals(f, d, noise if noise_rel > 0 else None)
-    if amb:
-        resolved = False
-        unresolved.extend(amb)
-        notes.append(f"{len(amb)} frequency interval(s) leave the path near the origin "
-                     "ambiguous; add samples in " + ", ".join(
-                         f"[{u.fmin_hz:g}, {u.fmax_hz:g}] Hz" for u in amb[:5])
-                     + (" ..." if len(amb) > 5 else ""))
-    if not wind.converged:
-        resolved = False
-        notes.append(
-            f"the ends of the data do not close the D curve clearly (|D| grows like "
-            f"|f - f1|^{wind.slopes[0]:.2f} and ^{wind.slopes[1]:.2f} at the two ends, end "
-            f"directions {np.degrees(wind.closure_gap_rad):.0f} deg from the expected "
-            "closure): extend the frequency range")
-    rhp = wind.rhp_zeros
+    count: int | None = wind.rhp_zeros
     if form == "impedance":
-        # D_imp = D / (det Y_DFIG det Z_grid): the RHP zeros of det Y_DFIG are RHP poles of
-        # D_imp, so its winding is Z - P; Z is the winding of D_imp det Y_DFIG on one path
-        zeros, own, why = impedance_form_correction(f, z, y.matrix, f1, noise_rel)
-        if zeros is None:
-            resolved = False
-            notes.append("the impedance form's winding counts the RHP zeros of D minus the RHP "
-                         "poles of Z_DFIG (the RHP zeros of det Y_DFIG), and their number could "
-                         f"not be read from the data ({why}): use the admittance form")
-        elif zeros != rhp or (own is not None and own != 0):
-            if own == zeros - rhp:
-                notes.append(f"Z_DFIG has {own} RHP pole(s) (det Y_DFIG winds {own} time(s) "
-                             "clockwise around the origin): the impedance form's winding "
-                             f"{rhp} was corrected to {zeros} RHP zero(s) of D")
-            else:
-                own_txt = "unclear" if own is None else f"{own} time(s)"
-                notes.append(f"Z_DFIG has RHP poles: the impedance form's winding {rhp} was "
-                             f"corrected to {zeros} RHP zero(s) of D, the winding of "
-                             "D_imp det Y_DFIG = det(Y_DFIG + Y_grid) on one path; det "
-                             f"Y_DFIG alone winds {own_txt} on its own samples, so the "
-                             "impedance form's own curve (its crossings and IDTA) is wrong "
-                             "where a zero of det Y_DFIG lies close to the axis between "
-                             "samples, which the product cancels")
-            rhp = zeros
-    if rhp < 0:
-        resolved = False
-        notes.append(f"D winds {-rhp} time(s) net counter-clockwise around the origin: D has "
-                     "RHP poles, so the method's assumption (no RHP poles in Y_DFIG or "
-                     "Z_grid) is violated and the RHP-zero count cannot be read off")
-    seed_rule = bool(len(levels) == 0 or region[0] <= levels[-1] <= region[1])
+        count = _impedance_count(prep, count, noise_rel, hard, notes)
+    if count is not None and count < 0:
+        hard.append(f"D winds {-count} time(s) net counter-clockwise around the origin: D has "
+                    "RHP poles, so the method's assumption (no RHP poles in Y_DFIG or Z_grid) "
+                    "is violated and the RHP-zero count cannot be read off")
+        count = None
+    return PathReading(cross, levels, idta.stable_region(levels), wind, count, hard, amb, notes)
 
-    # -- GNC cross-check ----------------------------------------------------------------
-    gnc_res = None
+
+def _impedance_count(prep: Prepared, rhp: int, noise_rel: float, hard: list[str],
+                     notes: list[str]) -> int | None:
+    """The impedance form's winding corrected by the RHP poles of Z_DFIG (module docstring)."""
+    zeros, own, why = impedance_form_correction(prep.f, prep.z, prep.y.matrix, prep.f1,
+                                                noise_rel)
+    if zeros is None:
+        hard.append("the impedance form's winding counts the RHP zeros of D minus the RHP "
+                    "poles of Z_DFIG (the RHP zeros of det Y_DFIG), and their number could not "
+                    f"be read from the data ({why}): use the admittance form")
+        return None
+    if zeros != rhp or (own is not None and own != 0):
+        if own == zeros - rhp:
+            notes.append(f"Z_DFIG has {own} RHP pole(s) (det Y_DFIG winds {own} time(s) "
+                         "clockwise around the origin): the impedance form's winding "
+                         f"{rhp} was corrected to {zeros} RHP zero(s) of D")
+        else:
+            own_txt = "unclear" if own is None else f"{own} time(s)"
+            notes.append(f"Z_DFIG has RHP poles: the impedance form's winding {rhp} was "
+                         f"corrected to {zeros} RHP zero(s) of D, the winding of "
+                         "D_imp det Y_DFIG = det(Y_DFIG + Y_grid) on one path; det "
+                         f"Y_DFIG alone winds {own_txt} on its own samples, so the "
+                         "impedance form's own curve (its crossings and IDTA) is wrong "
+                         "where a zero of det Y_DFIG lies close to the axis between "
+                         "samples, which the product cancels")
+    return zeros
+
+
+def run_model_route(prep: Prepared, grid, noise_rel: float) -> tuple[ModelRoute | None, str]:
+    """Step 3: the global model (:mod:`apsam.model_route`), or None with the reason."""
     try:
-        # the GNC works on L = Z_grid Y_DFIG in either form, so it counts the RHP zeros of D
-        # (for the impedance form: after the correction above)
-        gd = gnc_details(f, z, y.matrix, f1, poles, alphas)
-        gnc_res = gd.result
-        if gd.converged and wind.converged and gnc_res.rhp_zeros != rhp:
-            resolved = False
-            notes.append(f"the GNC counts {gnc_res.rhp_zeros} RHP zero(s) but the D "
-                         f"trajectory {rhp}: the data are too sparse somewhere; refine the "
-                         "sampling")
-        if not gd.per_locus_exact:
-            notes.append("the GNC's split of its count between the two eigenloci "
-                         f"{list(gnc_res.encirclements)} is best effort (the loci move half a "
-                         "turn or more between samples" + (" in " + ", ".join(
-                             f"[{a:g}, {b:g}] Hz" for a, b in gd.reconciled_hz[:3])
-                             if gd.reconciled_hz else ", or do not close on themselves")
-                         + "); its total is the winding of det(I + L)")
+        with np.errstate(all="ignore"):
+            return model_route(prep.f, prep.y.matrix, prep.f1, grid, noise_rel), ""
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+        return None, f"the model route failed ({exc})"
+
+
+def run_gnc(prep: Prepared, count: int | None, wind_converged: bool) -> tuple[object, list[str],
+                                                                            bool]:
+    """Step 4: the GNC on the same samples (the same determinant's winding: a check of the
+    path-following, not an independent count). Returns the result, notes, and whether it
+    disagrees with ``count``."""
+    notes: list[str] = []
+    try:
+        gd = gnc_details(prep.f, prep.z, prep.y.matrix, prep.f1, prep.poles, prep.alphas)
     except (ValueError, FloatingPointError) as exc:  # a degenerate eigenproblem: report
-        notes.append(f"the GNC cross-check failed ({exc})")
+        return None, [f"the GNC cross-check failed ({exc})"], False
+    res = gd.result
+    disagree = bool(gd.converged and wind_converged and count is not None
+                    and res.rhp_zeros != count)
+    if not gd.per_locus_exact:
+        notes.append("the GNC's split of its count between the two eigenloci "
+                     f"{list(res.encirclements)} is best effort (the loci move half a "
+                     "turn or more between samples" + (" in " + ", ".join(
+                         f"[{a:g}, {b:g}] Hz" for a, b in gd.reconciled_hz[:3])
+                         if gd.reconciled_hz else ", or do not close on themselves")
+                     + "); its total is the winding of det(I + L)")
+    return res, notes, disagree
 
-    # -- critical pole ---------------------------------------------------------------------
-    cp = None
-    try:
-        from .critical_pole import estimate_critical_pole
-    except ImportError:
-        notes.append("critical-pole estimation is not available in this installation")
-    else:
-        with _warnings.catch_warnings():
-            _warnings.simplefilter("ignore", RuntimeWarning)
-            kw = {} if estimator is None else {"estimator": estimator}
-            cp = estimate_critical_pole(y, grid, form=form, d=d_raw, crossings=cross,
-                                        noise_rel=noise_rel, **kw)
-    if cp is not None:
-        if rhp >= 0 and (cp.real > 0) != (rhp > 0):
-            resolved = False
-            notes.append(f"the critical pole's real part ({cp.real:.3g} 1/s) disagrees with "
-                         f"the IDTA verdict ({rhp} RHP zero(s)); refine the sampling near "
-                         f"{cp.freq_hz:g} Hz")
-        if cp.uncertainty is not None and abs(cp.real) <= cp.uncertainty[0]:
-            resolved = False
-            notes.append(f"the critical pole's real part {cp.real:.3g} 1/s is within its "
-                         f"uncertainty {cp.uncertainty[0]:.2g} 1/s of zero: the margin is "
-                         "not significant")
-    stable = bool(rhp == 0 and resolved)
+
+def local_critical_pole(prep: Prepared, grid, form: str, estimator, crossings,
+                        noise_rel: float) -> CriticalPole | None:
+    """Step 5: the critical pole from local fits (:mod:`apsam.critical_pole`)."""
+    with _warnings.catch_warnings():
+        _warnings.simplefilter("ignore", RuntimeWarning)
+        kw = {} if estimator is None else {"estimator": estimator}
+        return estimate_critical_pole(prep.y, grid, form=form, d=prep.d_raw,
+                                      crossings=crossings, noise_rel=noise_rel, **kw)
+
+
+def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimator=None,
+           noise_rel: float | None = None, complete_mirror="auto") -> Assessment:
+    """Assess the stability of a device on a grid with the APSAM criterion.
+
+    Parameters
+    ----------
+    device : FrequencyResponse
+        Device admittance (S) or impedance (ohm, inverted first), MSD.
+    grid : SeriesRLC or MeasuredGrid
+        Anything with ``impedance(freq_hz, f1_hz)`` (ohm, ``(n, 2, 2)``); ``axis_poles_hz(f1_hz)``
+        (Hz; none if absent) and ``describe()`` are used when present.
+    form : {"admittance", "impedance"}
+        ``det(I + Z_grid Y_DFIG)`` or ``det(I + Z_DFIG Y_grid)``.
+    estimator : str, optional
+        Critical-pole estimator name, passed on to
+        :func:`apsam.critical_pole.estimate_critical_pole`.
+    noise_rel : float, optional
+        Declared relative noise of the device data (:mod:`apsam.noise` for the definition).
+        When None (the default) it is estimated from the data; the estimate is reported in
+        ``extra["noise_rel_estimated"]`` either way.
+    complete_mirror : {"auto", True, False}
+        Add the mirror-frequency samples ``Y(2 f1 - f) = P conj(Y(f)) P``; "auto" does so when
+        the data are one-sided.
+
+    Returns
+    -------
+    Assessment
+        ``freq_hz`` and ``d`` are the samples assessed: D with the axis-pole factor applied
+        (module docstring). ``extra["model"]`` is the model route's report
+        (:class:`apsam.model_route.ModelRoute`), ``extra["seed_rule_stable"]`` what the
+        seed's rule "last IDTA within the first +-1" alone would say.
+
+    Raises
+    ------
+    InputError
+        For a bad ``form``, ``noise_rel`` or ``complete_mirror``, or too few samples.
+    """
+    if form not in FORMS:
+        raise InputError(f"form must be 'admittance' or 'impedance', got {form!r}")
+    if noise_rel is not None and not (np.isfinite(noise_rel) and noise_rel >= 0):
+        raise InputError(f"noise_rel must be a number >= 0, got {noise_rel!r}")
+    if complete_mirror not in ("auto", True, False):
+        raise InputError(f"complete_mirror must be 'auto', True or False, got "
+                         f"{complete_mirror!r}")
+    prep = prepare(device, grid, form, complete_mirror)
+    estimated = estimate_noise_rel(prep.f, prep.y.matrix)
+    noise = float(noise_rel) if noise_rel is not None else (
+        float(estimated) if np.isfinite(estimated) else 0.0)
+    path = read_path(prep, form, noise)
+    model, model_why = run_model_route(prep, grid, noise)
+    gnc_res, gnc_notes, gnc_disagrees = run_gnc(prep, path.count, path.wind.converged)
+    cp_local = local_critical_pole(prep, grid, form, estimator, path.crossings, noise)
+    decision = decide(prep, form, path, model, cp_local, gnc_disagrees, noise)
+    notes = [*prep.notes, *path.notes, *decision.notes, *gnc_notes]
+    if model is None:
+        notes.append(model_why)
     describe = getattr(grid, "describe", None)
+    levels = path.levels
+    seed_rule = bool(len(levels) == 0 or path.region[0] <= levels[-1] <= path.region[1])
     extra = {"grid": describe() if describe is not None else type(grid).__name__,
-             "f1_hz": float(f1), "end_degree": int(wind.degree),
-             "seed_rule_stable": seed_rule, "noise_rel": float(noise_rel),
-             "axis_poles_hz": list(poles)}
-    return Assessment(stable=stable, rhp_zeros=int(rhp), resolved=bool(resolved),
-                      warnings=notes, crossings=cross, stable_region=region,
-                      critical_pole=cp, gnc=gnc_res, freq_hz=f, d=d, unresolved=unresolved,
-                      form=form, extra=extra)
+             "f1_hz": prep.f1, "end_degree": int(path.wind.degree),
+             "closure_rad": float(path.wind.degree * np.pi + path.wind.closure_gap_rad),
+             "seed_rule_stable": seed_rule, "noise_rel": noise,
+             "noise_rel_estimated": float(estimated) if np.isfinite(estimated) else None,
+             "noise_declared": noise_rel is not None,
+             "axis_poles_hz": list(prep.poles),
+             "winding_rhp_zeros": path.count,
+             "model": None if model is None else {**model.to_json(),
+                                                  "agrees": decision.model_agrees}}
+    return Assessment(stable=bool(decision.count == 0 and decision.resolved),
+                      rhp_zeros=decision.count, resolved=decision.resolved,
+                      warnings=notes, crossings=path.crossings, stable_region=path.region,
+                      critical_pole=decision.critical_pole, gnc=gnc_res, freq_hz=prep.f,
+                      d=prep.d, unresolved=decision.unresolved, form=form, extra=extra)

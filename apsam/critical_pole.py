@@ -656,7 +656,8 @@ def root_uncertainty(freq_hz: np.ndarray, y: np.ndarray, grid: GridData, r: Loca
     or None where the sensitivities cannot be computed.
 
     The noise level is the larger of ``noise_rel`` and the relative residual of the fit;
-    each real and imaginary part of each sample has standard deviation ``level * |y|``
+    ``level`` is the RMS of the complex relative error of an entry (:mod:`apsam.noise`), so
+    each real and imaginary part of each sample has standard deviation ``level * |y| / sqrt 2``
     (entries that are exactly zero stay zero: they carry no relative noise).
     """
     dz_re, dz_im = root_jacobian(freq_hz, y, grid, r, spec)
@@ -667,9 +668,9 @@ def root_uncertainty(freq_hz: np.ndarray, y: np.ndarray, grid: GridData, r: Loca
     nonzero = np.abs(yw) > 0
     n_par = 4 * (spec.num_degree + 1) + spec.den_degree
     dof = max(int(nonzero.sum()) - n_par, 1)
-    level_fit = np.sqrt(np.sum(np.abs(resid[nonzero] / yw[nonzero]) ** 2) / (2 * dof))
+    level_fit = np.sqrt(np.sum(np.abs(resid[nonzero] / yw[nonzero]) ** 2) / dof)
     level = max(noise_rel, float(level_fit))
-    scale2 = (level * np.abs(yw)) ** 2
+    scale2 = (level * np.abs(yw)) ** 2 / 2.0
     var_re = np.sum(scale2 * (dz_re.real**2 + dz_im.real**2))
     var_im = np.sum(scale2 * (dz_re.imag**2 + dz_im.imag**2))
     order = r.zero_lower - r.zero if np.isfinite(r.zero_lower) else complex(np.inf, np.inf)

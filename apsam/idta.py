@@ -268,3 +268,47 @@ def winding(freq_hz: np.ndarray, d: np.ndarray, types: np.ndarray, f1_hz: float,
         converged = False
     return Winding(int(np.round(turns)), turns, float(level_turns), int(k), gap, converged,
                    (float(slopes[0]), float(slopes[1])))
+
+
+def closure_types(d_last: complex, closure_rad: float) -> np.ndarray:
+    """Crossing types of the closing path, from the last sample back to the first.
+
+    The closure is drawn as the angle falling from ``arg D_last`` by ``closure_rad`` (a
+    clockwise rotation for ``closure_rad > 0``: the large arc and the two unseen tails of
+    :func:`winding`), so the crossings of the closed curve are the data's followed by these.
+    With them the seed's rule "last level within the first +-1" holds exactly when the closed
+    curve winds no net turn.
+
+    Parameters
+    ----------
+    d_last : complex
+        D at the last sample (the closure ends at the first sample's angle by construction).
+    closure_rad : float
+        The closure's clockwise rotation, rad (``k pi + gap`` of :class:`Winding`).
+
+    Returns
+    -------
+    ndarray of int
+        Types 1..4 in path order.
+    """
+    a1 = float(np.angle(d_last))
+    a_end = a1 - float(closure_rad)
+    quarter = np.pi / 2
+    if closure_rad >= 0:
+        first_k, last_k = np.floor(a1 / quarter), np.ceil(a_end / quarter)
+        ks = np.arange(first_k, last_k - 1, -1)
+        ks = ks[(ks * quarter < a1) & (ks * quarter >= a_end)]
+    else:
+        first_k, last_k = np.ceil(a1 / quarter), np.floor(a_end / quarter)
+        ks = np.arange(first_k, last_k + 1)
+        ks = ks[(ks * quarter > a1) & (ks * quarter <= a_end)]
+    # angle k pi/2 -> type: 0 -> 1, -pi/2 -> 2, pi -> 3, pi/2 -> 4
+    return (np.mod(-ks, 4) + 1).astype(int)
+
+
+def closed_levels(types: np.ndarray, closing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Levels of the data's crossings and of the closure's, as one continued sequence."""
+    t = np.concatenate([np.asarray(types, dtype=int), np.asarray(closing, dtype=int)])
+    lv = idta_levels(t)
+    n = len(types)
+    return lv[:n], lv[n:]

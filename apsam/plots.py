@@ -28,6 +28,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .errors import InputError
+from .idta import closed_levels, closure_types
 from .response import FrequencyResponse
 from .results import Assessment, GNCResult
 
@@ -153,6 +154,11 @@ def plot_trajectory(data, ax=None, *, fmin_hz: float | None = None,
                 label=f"start {freq[view][0]:g} Hz")
         ax.plot(dv.real[-1], dv.imag[-1], "s", color="tab:red", ms=6,
                 label=f"end {freq[view][-1]:g} Hz")
+    closure = data.extra.get("closure_rad") if isinstance(data, Assessment) else None
+    if closure is not None and dv.size and view.all():
+        arc = _closing_arc(d[-1], d[0], closure)
+        ax.plot(arc.real, arc.imag, "--", color="0.45", lw=1,
+                label=f"closure outside the data ({closure / (2 * np.pi):+.2f} cw turns)")
     ax.axhline(0.0, color="0.3", lw=0.7)
     ax.axvline(0.0, color="0.3", lw=0.7)
     ax.plot([0.0], [0.0], "k+", ms=12, mew=2, label="origin")
@@ -162,6 +168,27 @@ def plot_trajectory(data, ax=None, *, fmin_hz: float | None = None,
     ax.grid(True, lw=0.3)
     ax.legend(loc="upper right", fontsize=8)
     return fig
+
+
+def _verdict_text(a: Assessment) -> str:
+    """The verdict as the figure's title states it, and how it relates to the drawn curve."""
+    count = "?" if a.rhp_zeros is None else str(a.rhp_zeros)
+    text = (f"verdict: {'stable' if a.stable else 'unstable'}, {count} RHP zero(s)"
+            if a.resolved else f"not resolved (best reading {count} RHP zero(s))")
+    drawn = a.extra.get("winding_rhp_zeros")
+    if drawn is not None and drawn != a.rhp_zeros:
+        text += f"; the drawn samples wind {drawn} turn(s), the model settles the rest"
+    return text
+
+
+def _closing_arc(d_last: complex, d_first: complex, closure_rad: float,
+                 points: int = 200) -> np.ndarray:
+    """The closure the winding counts, drawn from the last sample back to the first: the
+    angle falls by ``closure_rad`` (clockwise for > 0) while ``log |D|`` moves linearly (a
+    sketch of the large arc and the unseen tails; only its turns around the origin count)."""
+    t = np.linspace(0.0, 1.0, points)
+    mag = np.exp((1 - t) * np.log(abs(d_last)) + t * np.log(abs(d_first)))
+    return mag * np.exp(1j * (np.angle(d_last) - closure_rad * t))
 
 
 def plot_idta(data, ax=None) -> Figure:
@@ -183,11 +210,13 @@ def plot_idta(data, ax=None) -> Figure:
     matplotlib.figure.Figure
     """
     title = "IDTA diagram"
+    closing = np.zeros(0, dtype=int)
     if isinstance(data, Assessment):
         crossings, region = list(data.crossings), tuple(data.stable_region)
-        # the verdict also counts what the diagram cannot show (e.g. the closing arc)
-        title += (f" - verdict: {'stable' if data.stable else 'unstable'}, "
-                  f"{data.rhp_zeros} RHP zero(s)" + ("" if data.resolved else ", not resolved"))
+        closure = data.extra.get("closure_rad")
+        if closure is not None and len(data.d):
+            closing = closure_types(complex(data.d[-1]), float(closure))
+        title += " - " + _verdict_text(data)
     else:
         crossings, region = list(data[0]), tuple(data[1])
     fig, ax = _figure_and_ax(ax)
@@ -196,14 +225,27 @@ def plot_idta(data, ax=None) -> Figure:
     ax.axhspan(low - 0.5, high + 0.5, color="tab:green", alpha=0.15, lw=0,
                label=f"stable region [{low}, {high}]")
     if crossings:
+        data_levels, close_levels = closed_levels([c.type for c in crossings], closing)
         idx = np.arange(1, len(crossings) + 1)
         levels = np.array([c.level for c in crossings])
-        ax.plot(idx, levels, "o-", color="0.2", ms=5, lw=1, label="crossings")
-        inside = low <= levels[-1] <= high
-        ax.plot(idx[-1], levels[-1], "s", ms=11, mfc="tab:green" if inside else "tab:red",
-                mec="k", label="last crossing")
+        ax.plot(idx, levels, "o-", color="0.2", ms=5, lw=1, label="crossings of the data")
+        all_levels = levels
+        if close_levels.size:
+            # the closure's crossings continue the sequence: the last level of the closed
+            # curve is what the seed's rule reads (within the first +-1 <=> no net turn)
+            cidx = np.arange(len(crossings), len(crossings) + close_levels.size + 1)
+            shift = levels[-1] - data_levels[-1]
+            clv = np.concatenate([[levels[-1]], close_levels + shift])
+            ax.plot(cidx, clv, "o--", color="0.5", mfc="none", ms=5, lw=1,
+                    label="crossings of the closure (outside the data)")
+            all_levels = np.concatenate([levels, clv[1:]])
+            idx = np.arange(1, all_levels.size + 1)
+        inside = low <= all_levels[-1] <= high
+        ax.plot(idx[-1], all_levels[-1], "s", ms=11, mfc="tab:green" if inside else "tab:red",
+                mec="k", label="last crossing of the closed curve")
         # label each level with the crossing type seen there (levels repeat types mod 4)
         types = {c.level: c.type for c in crossings}
+        types.update({int(lv): int((lv - 1) % 4 + 1) for lv in all_levels})
         ticks = sorted(set(types) | {low, high})
         ax.set_yticks(ticks)
         ax.set_yticklabels([f"{t} {CIRCLED.get(types[t], '')}" if t in types else str(t)

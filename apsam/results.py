@@ -139,9 +139,10 @@ class Assessment:
     stable : bool
         True only when the data resolve the winding (``resolved``) and it counts no RHP
         zero: an unresolved result is never reported stable, even when ``rhp_zeros`` is 0.
-    rhp_zeros : int
-        Net clockwise encirclements of the origin by D(jw) (the best reading of the data;
-        trust it only with ``resolved``).
+    rhp_zeros : int or None
+        RHP zeros of D (the best reading of the data; trust it only with ``resolved``).
+        None when the winding is net counter-clockwise (RHP poles: the method's assumption
+        is violated) or cannot be read; never negative.
     resolved : bool
         False where the data cannot support the verdict (see ``unresolved``, ``warnings``).
     warnings : list of str
@@ -161,7 +162,7 @@ class Assessment:
     """
 
     stable: bool
-    rhp_zeros: int
+    rhp_zeros: int | None
     resolved: bool
     warnings: list[str]
     crossings: list[Crossing]
@@ -177,7 +178,7 @@ class Assessment:
     def to_json(self) -> dict:
         return {
             "stable": bool(self.stable),
-            "rhp_zeros": int(self.rhp_zeros),
+            "rhp_zeros": None if self.rhp_zeros is None else int(self.rhp_zeros),
             "resolved": bool(self.resolved),
             "warnings": list(self.warnings),
             "critical_pole": None if self.critical_pole is None else self.critical_pole.to_json(),

@@ -226,3 +226,40 @@ def sweep_frequencies(kind: float | str, f1_hz: float, c_f: float | None = None)
     if c_f is not None:
         keep &= (np.abs(f) > 1e-9) & (np.abs(f - 2 * f1_hz) > 1e-9)
     return f[keep]
+
+
+def modal_device(rng: np.random.Generator, modes: list[tuple[float, float]], *,
+                 conductance: float = 0.5, gain: float = 1.0) -> StateSpaceDQ:
+    """A stable real dq-frame device with the given modes.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        For the modes' input and output directions and the conductance's small random part.
+    modes : list of (float, float)
+        ``(natural frequency Hz, damping ratio)`` per complex-pair mode (dq frame).
+    conductance : float
+        Shunt conductance, S (as :func:`random_device`).
+    gain : float
+        Scale of the dynamic part, S.
+    """
+    n = 2 * len(modes)
+    a = np.zeros((n, n))
+    for k, (f_hz, zeta) in enumerate(modes):
+        wn = 2 * np.pi * f_hz
+        sig, wd = -zeta * wn, wn * np.sqrt(1 - zeta**2)
+        a[2 * k:2 * k + 2, 2 * k:2 * k + 2] = [[sig, wd], [-wd, sig]]
+    scale = np.sqrt(2 * np.pi * np.mean([m[0] for m in modes]))
+    b = rng.standard_normal((n, 2)) * scale
+    c = rng.standard_normal((2, n)) * gain / scale
+    d = conductance * (np.eye(2) + 0.1 * rng.standard_normal((2, 2)))
+    return StateSpaceDQ(a, b, c, d)
+
+
+def combined(first: StateSpaceDQ, second: StateSpaceDQ) -> StateSpaceDQ:
+    """The parallel connection ``Y_1 + Y_2`` (states stacked)."""
+    n1, n2 = first.a.shape[0], second.a.shape[0]
+    a = np.zeros((n1 + n2, n1 + n2))
+    a[:n1, :n1], a[n1:, n1:] = first.a, second.a
+    return StateSpaceDQ(a, np.vstack([first.b, second.b]), np.hstack([first.c, second.c]),
+                        first.d + second.d)

@@ -1,79 +1,142 @@
-"""Acceptance statistics of the APSAM criterion on exact synthetic cases (not a test).
+"""Acceptance statistics of the assessment on adversarial exact synthetic cases (not a test).
 
-For seeds ``0 .. N-1``: ``random_device(damping=(0.3, 0.6))`` tuned by ``place_critical_zero``
-to sigma = +0.3, +0.05, -0.05, -0.15 1/s, on a series R-L grid (0.05 ohm, 1 mH) and an R-L-C
-grid (C = 2 mF); sweeps at 0.5, 1, 2 Hz over (-1000, 1000) Hz and a seed-like plan (1 Hz in
-(0, 100) Hz, 10 Hz elsewhere), f1 (and with C 0 Hz and 2 f1) left out; 1 Hz with 0.1 % and
-1 % relative complex noise on Y, declared (``noise_rel``) or not. Truth: exact zeros of D with
-real part > 0. "domain" = the critical zero is > 5 Hz (2 pi 5 rad/s) from every device pole
-and capacitor pole and > 3 Hz from f1. Prints right / unresolved / unresolved-and-wrong /
-WRONG (confident and wrong) per plan.
+Classes (:mod:`apsam.synthetic_cases`): the seed's simulation and HIL regimes, zeros near f1
+beside slow device modes, zero-pole doublets of weakly coupled lightly damped modes, zeros
+beyond the data's range, strongly unstable cases; each on uniform 0.5, 1, 2 Hz plans over
++-1000 Hz and the seed-like plan, and with undeclared noise (0.1, 0.3, 1 %) at 1 Hz. Truth:
+exact zeros of D from the interconnection's eigenvalues.
 
-Run: ``python benchmarks/acceptance_apsam_synthetic.py [N]`` (N = 15 takes ~10 min on one
-core).
+Prints per class and plan: right (resolved, right count), unresolved, WRONG (resolved, wrong
+count: must be 0), and for the resolved cases the worst critical-pole error; then the
+acceptance lines of the issue:
+
+* clean 1 Hz, |sigma| >= 0.1, critical zero >= 2 Hz from f1 and from every axis pole:
+  resolved fraction (>= 95 %) and pole errors (<= 0.01 1/s, 0.2 rad/s);
+* undeclared 0.3 % noise, |sigma| >= 0.5: resolved fraction (>= 80 %), true zero within
+  3 reported uncertainties (>= 95 % of resolved);
+* class strong: critical pole reported in 100 %, within 0.1 1/s and 0.5 rad/s on clean data.
+
+Run: ``python3 benchmarks/acceptance_apsam_synthetic.py [N]`` (N cases per class, default 20).
 """
 
 from __future__ import annotations
 
 import sys
+import time
 import warnings
-from collections import Counter
+from collections import Counter, defaultdict
 
 import numpy as np
 
-from apsam import synthetic as sy
+from apsam import synthetic_cases as sc
 from apsam.assess import assess
 from apsam.grid import SeriesRLC
 from apsam.response import FrequencyResponse
 
-F1, R, L = 50.0, 0.05, 1e-3
+PLANS = (0.5, 1.0, 2.0, "seed")
+NOISES = (1e-3, 3e-3, 1e-2)
 
 
-def outcome(a, truth):
+def outcome(a, case) -> str:
     if a.resolved:
-        return "right" if a.rhp_zeros == truth else "WRONG"
-    return "unresolved" if a.rhp_zeros == truth else "unresolved_wrong"
+        return "right" if a.rhp_zeros == case.truth else "WRONG"
+    return "unresolved"
 
 
-def main(n_seeds: int = 15) -> int:
+def in_domain(case) -> bool:
+    z = case.critical
+    f = z.imag / (2 * np.pi)
+    poles = [] if case.c_f is None else [0.0, 2 * sc.F1_HZ]
+    return abs(z.real) >= 0.1 and abs(f - sc.F1_HZ) >= 2 and all(abs(f - p) >= 2
+                                                                 for p in poles)
+
+
+def pole_error(a, case):
+    cp = a.critical_pole
+    if cp is None:
+        return None
+    # the critical zero or its MSD mirror (same dq mode)
+    cands = [case.critical, complex(case.critical.real, 4 * np.pi * sc.F1_HZ
+                                    - case.critical.imag)]
+    return min((abs(cp.real - z.real), abs(cp.imag - z.imag)) for z in cands)
+
+
+def run(n: int):
+    tally = defaultdict(Counter)
+    worst = defaultdict(lambda: [0.0, 0.0])
+    accept = defaultdict(list)
+    t0 = time.perf_counter()
+    for name in sc.CLASSES:
+        for case in sc.cases(name, n):
+            grid = SeriesRLC(sc.R_OHM, sc.L_H, case.c_f)
+            for kind in PLANS:
+                f = sc.plan(kind, case.c_f)
+                a = assess(case.response(f), grid)
+                o = outcome(a, case)
+                tally[(name, str(kind))][o] += 1
+                err = pole_error(a, case)
+                if a.resolved and err is not None:
+                    w = worst[(name, str(kind))]
+                    w[0], w[1] = max(w[0], err[0]), max(w[1], err[1])
+                if kind == 1.0 and in_domain(case):
+                    accept["clean"].append((o, err))
+                if name == "strong" and kind == 1.0:
+                    accept["strong"].append((a.critical_pole is not None, err))
+            f = sc.plan(1.0, case.c_f)
+            y = sc.sy.admittance_msd(case.device, f, sc.F1_HZ)
+            for rel in NOISES:
+                rng = np.random.default_rng([7, int(rel * 1e4), len(accept["noise"])])
+                eps = (rng.standard_normal(y.shape) + 1j * rng.standard_normal(y.shape))
+                noisy = FrequencyResponse(f, y * (1 + rel * eps / np.sqrt(2)), sc.F1_HZ)
+                a = assess(noisy, grid)
+                o = outcome(a, case)
+                tally[(name, f"1 Hz noise {rel:g}")][o] += 1
+                if rel == 3e-3 and abs(case.critical.real) >= 0.5:
+                    cp = a.critical_pole
+                    within = None
+                    if a.resolved and cp is not None and cp.uncertainty is not None:
+                        err = pole_error(a, case)
+                        within = err[0] <= 3 * cp.uncertainty[0] and err[1] <= \
+                            3 * cp.uncertainty[1]
+                    accept["noise"].append((o, within))
+    return tally, worst, accept, time.perf_counter() - t0
+
+
+def main(n: int = 20) -> int:
     warnings.simplefilter("ignore")
-    tally: dict[tuple, Counter] = {}
-    for seed in range(n_seeds):
-        dev0 = sy.random_device(np.random.default_rng(seed), damping=(0.3, 0.6))
-        for c_f in (None, 2e-3):
-            grid = SeriesRLC(R, L, c_f)
-            for sigma in (0.3, 0.05, -0.05, -0.15):
-                try:
-                    dev, z0 = sy.place_critical_zero(dev0, F1, R, L, c_f, sigma)
-                except ValueError:
-                    continue
-                zeros = sy.closed_loop_zeros_msd(dev, F1, R, L, c_f)
-                truth = int(np.sum(zeros.real > 0))
-                sing = dev.poles_dq() + 2j * np.pi * F1
-                if c_f is not None:
-                    sing = np.concatenate([sing, [0.0, 4j * np.pi * F1]])
-                crit = zeros[np.abs(zeros.real) < 1.0]
-                sep = min(np.min(np.abs(sing - z)) for z in crit)
-                dom = sep > 2 * np.pi * 5 and abs(z0.imag / (2 * np.pi) - F1) > 3
-                key = "domain" if dom else "outside"
-                for kind in (0.5, 1.0, 2.0, "seed"):
-                    f = sy.sweep_frequencies(kind, F1, c_f)
-                    a = assess(sy.admittance_response(dev, f, F1), grid)
-                    tally.setdefault((key, kind), Counter())[outcome(a, truth)] += 1
-                f = sy.sweep_frequencies(1.0, F1, c_f)
-                y = sy.admittance_msd(dev, f, F1)
-                rng = np.random.default_rng(100 + seed)
-                for rel in (1e-3, 1e-2):
-                    eps = rng.standard_normal(y.shape) + 1j * rng.standard_normal(y.shape)
-                    noisy = FrequencyResponse(f, y * (1 + rel * eps / np.sqrt(2)), F1)
-                    for declared in (0.0, rel):
-                        a = assess(noisy, grid, noise_rel=declared)
-                        tally.setdefault(("all", f"1 Hz noise {rel:g}, declared {declared:g}"),
-                                         Counter())[outcome(a, truth)] += 1
-    for (key, kind), c in sorted(tally.items(), key=str):
-        print(f"{key:8s} {kind!s:30s} " + ", ".join(f"{k} {v}" for k, v in sorted(c.items())))
+    tally, worst, accept, wall = run(n)
+    wrong = 0
+    for key in sorted(tally, key=str):
+        c = tally[key]
+        wrong += c["WRONG"]
+        w = worst.get(key)
+        extra = f"  worst pole error {w[0]:.2g} 1/s, {w[1]:.2g} rad/s" if w else ""
+        print(f"{key[0]:9s} {key[1]:20s} right {c['right']:3d}  unresolved "
+              f"{c['unresolved']:3d}  WRONG {c['WRONG']:3d}{extra}")
+    clean = accept["clean"]
+    ok = [e for o, e in clean if o == "right"]
+    print(f"\nconfident wrong verdicts: {wrong}")
+    if clean:
+        e_re = max((e[0] for e in ok if e), default=float("nan"))
+        e_im = max((e[1] for e in ok if e), default=float("nan"))
+        print(f"clean 1 Hz in domain: {len(ok)}/{len(clean)} resolved and right "
+              f"({100 * len(ok) / len(clean):.0f} %), worst pole error {e_re:.2g} 1/s, "
+              f"{e_im:.2g} rad/s")
+    noise = accept["noise"]
+    if noise:
+        res = [w for o, w in noise if o != "unresolved"]
+        inside = sum(1 for w in res if w)
+        print(f"0.3 % undeclared noise, |sigma| >= 0.5: {len(res)}/{len(noise)} resolved "
+              f"({100 * len(res) / len(noise):.0f} %), true zero within 3 uncertainties in "
+              f"{inside}/{len(res)}")
+    strong = accept["strong"]
+    if strong:
+        rep = [e for has, e in strong if has]
+        print(f"strong: critical pole in {len(rep)}/{len(strong)}, worst error "
+              f"{max(e[0] for e in rep):.2g} 1/s, {max(e[1] for e in rep):.2g} rad/s")
+    print(f"wall {wall:.0f} s")
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(int(sys.argv[1]) if len(sys.argv) > 1 else 15))
+    raise SystemExit(main(int(sys.argv[1]) if len(sys.argv) > 1 else 20))

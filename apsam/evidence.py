@@ -1,0 +1,218 @@
+"""What the data can and cannot settle: the blind spots of a scan and the model-refined path.
+
+The winding of the sampled D(jw) decides where the samples show the path's every turn. It
+cannot where something happens between two samples, and a scan has three such places by its
+nature, besides the intervals that :func:`apsam.crossings.ambiguous_intervals` finds:
+
+* the gap around ``f1``, where no perturbation can be injected;
+* lightly damped device resonances narrower than the local sample spacing (their -3 dB band,
+  ``|sigma_p| / pi`` Hz, is less than one interval): D can make a small loop between two
+  samples there (a pole-zero pair of D, the zero on either side of the axis);
+* the data's ends: beyond them the closure assumes ``D ~ c s^k``; a zero just past the end
+  (or a resonance the data only begin to show) is not seen.
+
+Each is found here from the data and the global model (:mod:`apsam.model_route`) and comes
+back as a :class:`Suspect` with the frequencies to add. For the first two, the model's
+(resonant, rational) D is inserted into the sampled path at fine spacing
+(:func:`hybrid_path`): the count of that path is what the data and the model say together,
+and it is only trusted where the model's zeros nearby are significant (three uncertainties
+from the axis, :func:`settled`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .model_route import ModelRoute
+
+TWO_PI = 2.0 * np.pi
+
+#: Significance of a zero's side of the axis: ``|sigma| > SIGNIFICANCE * uncertainty``.
+SIGNIFICANCE = 3.0
+
+#: Fewest and most model points inserted per suspect interval.
+HYBRID_POINTS = 24
+HYBRID_MAX_POINTS = 4000
+
+
+@dataclasses.dataclass(frozen=True)
+class Suspect:
+    """A frequency interval the samples cannot settle on their own.
+
+    Attributes
+    ----------
+    fmin_hz, fmax_hz : float
+        The interval, Hz.
+    kind : str
+        ``"ambiguous"`` (path near the origin), ``"f1-gap"``, ``"narrow-resonance"``,
+        ``"beyond-range"``.
+    text : str
+        What it is and where to measure, in words.
+    """
+
+    fmin_hz: float
+    fmax_hz: float
+    kind: str
+    text: str
+
+
+def f1_gap(freq_hz: np.ndarray, f1_hz: float) -> tuple[float, float] | None:
+    """The sample interval holding ``f1`` (Hz), or None when ``f1`` is not inside the data."""
+    f = np.asarray(freq_hz, dtype=float)
+    i = int(np.searchsorted(f, f1_hz))
+    if i == 0 or i == f.size:
+        return None
+    return float(f[i - 1]), float(f[i])
+
+
+def local_spacing(freq_hz: np.ndarray, f_hz: float) -> float:
+    """The width (Hz) of the sample interval holding ``f_hz`` (the end interval outside)."""
+    f = np.asarray(freq_hz, dtype=float)
+    i = int(np.clip(np.searchsorted(f, f_hz), 1, f.size - 1))
+    return float(f[i] - f[i - 1])
+
+
+def narrow_resonances(freq_hz: np.ndarray, model: ModelRoute, y_msd: np.ndarray) -> list[Suspect]:
+    """Device resonances of the model narrower than the local sampling (module docstring).
+
+    A fitted pole counts only where its resonance is visible in the model between samples:
+    the model's ``||Y||`` at the pole frequency exceeds the larger of the two neighbouring
+    samples' by more than the noise (a spurious pole of the fit, with a negligible residue,
+    is no blind spot).
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    out = []
+    lo, hi = model.band_hz
+    norms = np.linalg.norm(np.asarray(y_msd).reshape(f.size, -1), axis=1)
+    for p in model.device_poles:
+        fp = p.imag / TWO_PI
+        if not lo < fp < hi:
+            continue
+        df = local_spacing(f, fp)
+        if abs(p.real) >= np.pi * df:
+            continue
+        i = int(np.clip(np.searchsorted(f, fp), 1, f.size - 1))
+        peak = float(np.linalg.norm(model_admittance(model, np.array([fp]))[0]))
+        neighbours = max(norms[i - 1], norms[i])
+        if peak <= neighbours * (1.0 + max(10.0 * model.noise_rel, 0.01)):
+            continue
+        a, b = float(f[i - 1]), float(f[i])
+        out.append(Suspect(a, b, "narrow-resonance",
+                           f"a lightly damped device resonance at {fp:.3f} Hz (sigma "
+                           f"{p.real:.3g} 1/s, -3 dB width {abs(p.real) / np.pi:.2g} Hz) lies "
+                           f"between the samples at {a:g} and {b:g} Hz: add samples in "
+                           f"[{fp - 2 * abs(p.real) / np.pi:.3f}, "
+                           f"{fp + 2 * abs(p.real) / np.pi:.3f}] Hz"))
+    return out
+
+
+def model_admittance(model: ModelRoute, freq_hz: np.ndarray) -> np.ndarray:
+    """The fitted device admittance (S, MSD) at ``freq_hz``."""
+    return model.device.transfer(1j * TWO_PI * np.asarray(freq_hz, dtype=float))
+
+
+def hybrid_path(freq_hz: np.ndarray, d: np.ndarray, intervals, d_model, fine_step_hz
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled path with the model's D inserted in the given intervals.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (n,)
+        Hz.
+    d : ndarray, shape (n,)
+        D samples (as the winding uses them: axis-pole factor applied).
+    intervals : list of (float, float)
+        Hz.
+    d_model : callable
+        ``freq_hz -> D`` from the model, treated the same way.
+    fine_step_hz : callable
+        ``(fmin_hz, fmax_hz) -> step`` (Hz) fine enough for the model's features there
+        (:func:`feature_step_hz`).
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    new_f = [f]
+    new_d = [np.asarray(d, dtype=complex)]
+    for a, b in intervals:
+        n = int(np.clip((b - a) / max(fine_step_hz(a, b), 1e-12), HYBRID_POINTS,
+                        HYBRID_MAX_POINTS))
+        x = np.linspace(a, b, n + 2)[1:-1]
+        x = x[np.min(np.abs(x[:, None] - f[None, :]), axis=1) > 1e-9]
+        if x.size:
+            new_f.append(x)
+            new_d.append(np.asarray(d_model(x), dtype=complex))
+    fa, da = np.concatenate(new_f), np.concatenate(new_d)
+    order = np.argsort(fa, kind="stable")
+    return fa[order], da[order]
+
+
+def feature_step_hz(model: ModelRoute, fmin_hz: float, fmax_hz: float) -> float:
+    """A frequency step (Hz) that resolves the model's D in ``[fmin_hz, fmax_hz]``: a quarter
+    of the -3 dB half-width ``|sigma| / 2 pi`` of the sharpest pole or zero of the model
+    within one interval width of it (such a feature turns D by about half a turn over
+    ``2 |sigma|`` rad/s)."""
+    width = fmax_hz - fmin_hz
+    sig = [abs(z.zero.real) for z in model.zeros
+           if fmin_hz - width <= z.freq_hz <= fmax_hz + width]
+    sig += [abs(p.real) for p in model.device_poles
+            if fmin_hz - width <= p.imag / TWO_PI <= fmax_hz + width]
+    if not sig:
+        return width / HYBRID_POINTS
+    return max(min(sig), 1e-6) / TWO_PI / 4.0
+
+
+def zeros_near(model: ModelRoute, fmin_hz: float, fmax_hz: float, reach_hz: float):
+    """The model's zeros whose frequency is within ``reach_hz`` of ``[fmin_hz, fmax_hz]`` and
+    whose real part is within ``2 pi`` times the larger of ``reach_hz`` and the interval's
+    width of the axis (those that shape the path there), stable doublets left out
+    (:meth:`ModelRoute.is_doublet`)."""
+    out = []
+    for z in model.zeros:
+        fz = z.freq_hz
+        if fmin_hz - reach_hz <= fz <= fmax_hz + reach_hz and abs(z.zero.real) <= TWO_PI * \
+                max(reach_hz, fmax_hz - fmin_hz) and not model.is_doublet(z):
+            out.append(z)
+    return out
+
+
+def settled(model: ModelRoute, suspect: Suspect) -> tuple[bool, str]:
+    """Whether the model's zeros near a suspect interval are on a definite side of the axis.
+
+    Returns ``(True, "")`` when every such zero is more than :data:`SIGNIFICANCE` of its
+    uncertainties from the axis (also when there is none), else ``(False, why)``.
+    """
+    width = suspect.fmax_hz - suspect.fmin_hz
+    for z in zeros_near(model, suspect.fmin_hz, suspect.fmax_hz, max(width, 0.5)):
+        if abs(z.zero.real) <= SIGNIFICANCE * z.uncertainty[0]:
+            return False, (f"the model's zero {z.zero.real:.3g} {z.zero.imag:+.4g}j there is "
+                           f"within {SIGNIFICANCE:g} uncertainties ({z.uncertainty[0]:.2g} 1/s) "
+                           "of the axis")
+    return True, ""
+
+
+def beyond_range(model: ModelRoute, freq_hz: np.ndarray) -> list[Suspect]:
+    """Zeros of the model past (or at) the data's ends that are not clearly stable.
+
+    A zero whose frequency lies outside the data, or within two sample intervals of an end,
+    and whose real part is not :data:`SIGNIFICANCE` uncertainties left of the axis: the data
+    cannot exclude an RHP zero there.
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    lo, hi = f[0], f[-1]
+    edge_lo, edge_hi = lo + 2 * (f[1] - f[0]), hi - 2 * (f[-1] - f[-2])
+    out = []
+    for z in model.zeros:
+        fz = z.freq_hz
+        if edge_lo <= fz <= edge_hi:
+            continue
+        if z.zero.real < -SIGNIFICANCE * z.uncertainty[0]:
+            continue
+        end = hi if fz > edge_hi else lo
+        target = end + 1.5 * (fz - end) if abs(fz - end) > 0 else end
+        out.append(Suspect(min(fz, end), max(fz, end), "beyond-range",
+                           f"the model puts a zero at {z.zero.real:.3g} {z.zero.imag:+.5g}j "
+                           f"({fz:.1f} Hz) at or beyond the end of the data ({end:g} Hz), "
+                           f"{'right of' if z.zero.real > 0 else 'near'} the axis: extend the "
+                           f"scan to {target:.0f} Hz"))
+    return out

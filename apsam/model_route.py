@@ -1,0 +1,396 @@
+"""The model route: a global rational model of the scan, closed with the grid, and the zeros
+of D from its realisation.
+
+The winding of D(jw) counts RHP zeros from the samples' path; this counts them from a model.
+The device scan is fitted in the dq frame by vector fitting with real coefficients
+(:mod:`apsam.vector_fit`; that keeps the mirror symmetry ``Y(2 f1 - fp) = P conj(Y(fp)) P``
+exactly), the fit is moved to the MSD (``Y_msd(s) = A Y_dq(s - j w1) A^-1``, :mod:`apsam.msd`),
+and the zeros of ``D(s) = det(I + Z Y) = det Z det(Y + Z^-1)`` are the finite generalised
+eigenvalues of the Rosenbrock pencil of ``Y + Y_grid``::
+
+    | A - sI   B |          A, B, C, D: a realisation of Y + Y_grid (Y_grid = Z^-1,
+    |   C      D |          exact for a series R-L-C branch, fitted for a measured grid)
+
+(``det Z`` has no zeros in the closed RHP for a passive grid, and its poles at the series
+capacitor's axis frequencies are not zeros). Nothing of the winding is reused: the count
+comes from an eigenvalue problem, so a wrong turn of the sampled path (a side of the origin
+misjudged between two samples) and a wrong model disagree rather than agree.
+
+Order. The number of poles rises through :data:`ORDERS` until the fit residual is within
+:data:`RESIDUAL_TARGET` times the scan's noise level (declared or estimated,
+:mod:`apsam.noise`): a model that fits the data to their noise and no further.
+
+Uncertainty of a zero: the distance to its partner in a companion fit of the same order
+started from other poles (mutual nearest zeros; where the data determine a zero, both fits
+agree on it; a model of higher order instead adds poles the data do not ask for, whose
+doublets displace zeros arbitrarily), combined with the first-order effect of the noise,
+``|dz| = std(D) / |D'(z)|`` with ``std(D)`` the noise of D at ``j Im z``
+(:func:`apsam.assess.d_noise_std`), taken without the averaging over neighbouring samples
+that a fit provides (conservative); the noise level there is the larger of the scan's noise
+and the fit's residual.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import scipy.linalg
+
+from .msd import A_MSD, A_MSD_INV, msd_to_dq
+from .vector_fit import VectorFit, fit_response, initial_poles
+
+#: Pole counts tried, in order.
+ORDERS = (2, 4, 6, 8, 10, 12, 16, 20, 24, 32, 40)
+
+#: An order step that lowers the residual by less than this fraction does not count as a gain.
+PLATEAU_GAIN = 0.2
+
+#: The fit is accepted when its relative residual is at most this many times the noise.
+RESIDUAL_TARGET = 1.5
+
+#: Residual accepted whatever the noise estimate (below it, exact data are fitted to rounding
+#: of the fit's own linear algebra).
+RESIDUAL_FLOOR = 1e-8
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclasses.dataclass(frozen=True)
+class ComplexStateSpace:
+    """``H(s) = C (sI - A)^-1 B + D`` with complex matrices (an MSD model)."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+
+    def transfer(self, s) -> np.ndarray:
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        n = self.a.shape[0]
+        if n == 0:
+            return np.broadcast_to(self.d, (s.size, *self.d.shape)).copy()
+        m = s[:, None, None] * np.eye(n)[None] - self.a[None]
+        x = np.linalg.solve(m, np.broadcast_to(self.b, (s.size, *self.b.shape)))
+        return self.c[None] @ x + self.d[None]
+
+    def __add__(self, other: ComplexStateSpace) -> ComplexStateSpace:
+        """Parallel connection (sum of the transfers)."""
+        return ComplexStateSpace(scipy.linalg.block_diag(self.a, other.a),
+                                 np.vstack([self.b, other.b]), np.hstack([self.c, other.c]),
+                                 self.d + other.d)
+
+
+#: A residue's second singular value below this fraction of its first is dropped (module
+#: docstring of :func:`minimal_realisation`).
+RANK_TOL = 0.1
+
+
+def minimal_realisation(fit: VectorFit) -> ComplexStateSpace:
+    """A minimal complex realisation of a dq-frame fit (Gilbert's, from the residues).
+
+    The fit's own realisation keeps one copy of every pole per input column. A generic device
+    has distinct poles with rank-one residues, so that realisation is not minimal, and the
+    Rosenbrock pencil of a non-minimal realisation has its uncontrollable modes as zeros: a
+    spurious zero of D on every pole of the fit. Here each pole ``p`` with residue
+    ``R = U S V^H`` gets ``rank(R)`` states (``A = p I``, ``B = S V^H``, ``C = U``). The rank
+    counts singular values above ``RANK_TOL`` of the largest: a second direction that weak is
+    the fit's noise (a genuinely rank-two residue needs an exactly repeated pole), and left in
+    it puts a zero next to the pole at a distance set by the noise, on either side of the axis
+    when the pole is lightly damped.
+    """
+    if np.any(fit.model.e):
+        raise ValueError("an improper (s E) device model has no proper realisation here")
+    blocks_a, blocks_b, blocks_c = [], [], []
+    for p, r in zip(fit.poles, fit.residues, strict=True):
+        members = [(p, r)] if abs(p.imag) == 0 else [(p, r), (np.conj(p), np.conj(r))]
+        for pole, res in members:
+            u, sv, vh = np.linalg.svd(res)
+            if sv[0] == 0:
+                continue
+            rank = int(np.sum(sv > RANK_TOL * sv[0]))
+            blocks_a.append(np.full(rank, pole))
+            blocks_b.append(sv[:rank, None] * vh[:rank])
+            blocks_c.append(u[:, :rank])
+    d = fit.model.d.astype(complex)
+    if not blocks_a:
+        return ComplexStateSpace(np.zeros((0, 0), complex), np.zeros((0, d.shape[1]), complex),
+                                 np.zeros((d.shape[0], 0), complex), d)
+    return ComplexStateSpace(np.diag(np.concatenate(blocks_a)), np.vstack(blocks_b),
+                             np.hstack(blocks_c), d)
+
+
+def msd_model(fit: VectorFit, f1_hz: float) -> ComplexStateSpace:
+    """The MSD model of a real dq-frame fit, ``A Y_dq(s - j w1) A^-1``, minimal."""
+    m = minimal_realisation(fit)
+    n = m.a.shape[0]
+    return ComplexStateSpace(m.a + 1j * TWO_PI * f1_hz * np.eye(n), m.b @ A_MSD_INV,
+                             A_MSD @ m.c, A_MSD @ m.d @ A_MSD_INV)
+
+
+def series_rlc_admittance(r_ohm: float, l_h: float, c_f: float | None,
+                          f1_hz: float) -> ComplexStateSpace:
+    """Exact MSD realisation of ``Z^-1 = diag(1/Z(s), 1/Z(s - 2 j w1))``, series R-L(-C)."""
+    shift = 2j * TWO_PI * f1_hz
+    if c_f is None:
+        a = np.diag([-r_ohm / l_h, -r_ohm / l_h + shift]).astype(complex)
+        return ComplexStateSpace(a, np.eye(2, dtype=complex), np.eye(2) / l_h,
+                                 np.zeros((2, 2), dtype=complex))
+    blk = np.array([[0.0, 1.0], [-1.0 / (l_h * c_f), -r_ohm / l_h]], dtype=complex)
+    a = scipy.linalg.block_diag(blk, blk + shift * np.eye(2))
+    b = np.zeros((4, 2), dtype=complex)
+    b[1, 0] = b[3, 1] = 1.0
+    c = np.zeros((2, 4), dtype=complex)
+    c[0, 1] = c[1, 3] = 1.0 / l_h
+    return ComplexStateSpace(a, b, c, np.zeros((2, 2), dtype=complex))
+
+
+def transmission_zeros(sys: ComplexStateSpace) -> np.ndarray:
+    """Finite zeros of ``det H(s)`` (rad/s): generalised eigenvalues of the Rosenbrock pencil
+    (module docstring)."""
+    n = sys.a.shape[0]
+    big = np.block([[sys.a, sys.b], [sys.c, sys.d]])
+    e = np.zeros_like(big)
+    e[:n, :n] = np.eye(n)
+    alpha, beta = scipy.linalg.eig(big, e, right=False, homogeneous_eigvals=True)
+    scale = np.abs(alpha) + np.abs(beta)
+    finite = np.abs(beta) > 1e-9 * np.where(scale > 0, scale, 1.0)
+    return alpha[finite] / beta[finite]
+
+
+def fit_device(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
+               noise_rel: float) -> tuple[VectorFit, VectorFit, bool]:
+    """The device model of the lowest order in :data:`ORDERS` that fits to the noise.
+
+    The order rises until the residual reaches the target, or stops improving: when two
+    consecutive steps each gain less than :data:`PLATEAU_GAIN`, the data hold something no
+    rational model of moderate order follows better (a pure delay, a non-ideal scan), and more
+    poles only fit that. The smallest order within :data:`PLATEAU_GAIN` of the least residual
+    is kept. Returns the accepted fit, a companion fit of the same order from logarithmically
+    spaced starting poles (for the zeros' sensitivity to the fit), and whether the residual
+    reached the target.
+    """
+    s_dq = 1j * TWO_PI * (np.asarray(freq_hz, dtype=float) - f1_hz)
+    h = msd_to_dq(np.asarray(y_msd, dtype=complex))
+    target = max(RESIDUAL_TARGET * noise_rel, RESIDUAL_FLOOR)
+    fits: list[VectorFit] = []
+    stalled = 0
+    for n in ORDERS:
+        if 4 * n + 8 > 2 * h.size:      # no more unknowns than real equations
+            break
+        fits.append(fit_response(s_dq, h, n))
+        if fits[-1].rms_rel <= target:
+            break
+        if len(fits) > 1 and fits[-1].rms_rel > (1.0 - PLATEAU_GAIN) * fits[-2].rms_rel:
+            stalled += 1
+            if stalled == 2:
+                break
+        else:
+            stalled = 0
+    least = min(f.rms_rel for f in fits)
+    best = next(f for f in fits if f.rms_rel <= max(least / (1.0 - PLATEAU_GAIN), target))
+    w_abs = np.abs(s_dq.imag)
+    start = initial_poles(max(float(w_abs.min()), 1e-3), float(w_abs.max()),
+                          max(best.n_poles // 2, 1), spacing="log")
+    companion = fit_response(s_dq, h, best.n_poles, poles=start)
+    return best, companion, bool(best.rms_rel <= target)
+
+
+def grid_admittance_model(grid, freq_hz: np.ndarray, f1_hz: float,
+                          noise_rel: float) -> ComplexStateSpace:
+    """``Z_grid^-1`` in the MSD: exact for a series R-L(-C) grid, else fitted to the grid's
+    samples at ``freq_hz`` like the device."""
+    r, l_h = getattr(grid, "r_ohm", None), getattr(grid, "l_h", None)
+    if r is not None and l_h is not None:
+        return series_rlc_admittance(float(r), float(l_h), getattr(grid, "c_f", None), f1_hz)
+    z = np.asarray(grid.impedance(freq_hz, f1_hz), dtype=complex)
+    yg = np.linalg.inv(z)
+    fit, _, _ = fit_device(freq_hz, yg, f1_hz, noise_rel)
+    return msd_model(fit, f1_hz)
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelZero:
+    """A zero of D from the model: ``zero`` (rad/s, stationary frame), its one-sigma
+    ``uncertainty`` (real 1/s, imag rad/s) and whether its frequency lies in the data band."""
+
+    zero: complex
+    uncertainty: tuple[float, float]
+    in_band: bool
+
+    @property
+    def freq_hz(self) -> float:
+        return float(self.zero.imag / TWO_PI)
+
+    def to_json(self) -> dict:
+        return {"real": float(self.zero.real), "imag": float(self.zero.imag),
+                "freq_hz": self.freq_hz,
+                "uncertainty": {"real": float(self.uncertainty[0]),
+                                "imag": float(self.uncertainty[1])}}
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelRoute:
+    """Result of the model route.
+
+    Attributes
+    ----------
+    order : int
+        Poles of the device fit (per input column).
+    fit_residual : float
+        Relative RMS residual of that fit.
+    noise_rel : float
+        The noise level the fit was judged against.
+    converged : bool
+        The fit reached the noise level (``RESIDUAL_TARGET``); otherwise the model is
+        reported but not relied on.
+    zeros : tuple of ModelZero
+        Every finite zero of D, rightmost first.
+    device_poles : ndarray
+        Poles of the fitted device admittance in the MSD (rad/s).
+    band_hz : tuple of float
+        The data's frequency range.
+    device : ComplexStateSpace
+        The fitted device admittance, MSD (S).
+    z_at : callable
+        Grid MSD impedance at complex s (rad/s), ``(n,) -> (n, 2, 2)`` ohm.
+    """
+
+    order: int
+    fit_residual: float
+    noise_rel: float
+    converged: bool
+    zeros: tuple[ModelZero, ...]
+    device_poles: np.ndarray
+    band_hz: tuple[float, float]
+    device: ComplexStateSpace
+    z_at: object
+
+    def determinant(self, freq_hz: np.ndarray) -> np.ndarray:
+        """The model's ``D(jw) = det(I + Z Y)`` at ``freq_hz`` (Hz)."""
+        s = 1j * TWO_PI * np.asarray(freq_hz, dtype=float)
+        m = np.eye(2)[None] + self.z_at(s) @ self.device.transfer(s)
+        return m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+
+    @property
+    def rhp_zeros(self) -> int:
+        return int(sum(z.zero.real > 0 for z in self.zeros))
+
+    @property
+    def critical(self) -> ModelZero | None:
+        """The rightmost zero in the data band, stable doublets left out: a stable zero closer
+        to a pole of the device model than that pole is to the axis is the device's own mode,
+        which the grid hardly moves (and whose damping the fit places poorly), not the mode
+        of the interaction the criterion is about."""
+        for z in self.zeros:
+            if z.in_band and not self.is_doublet(z):
+                return z
+        return None
+
+    def is_doublet(self, zero: ModelZero) -> bool:
+        """A stable zero closer to a pole of the device model than that pole is to the axis:
+        the pair nearly cancels in D and turns the path by much less than the zero alone."""
+        if zero.zero.real > 0 or self.device_poles.size == 0:
+            return False
+        p = self.device_poles[np.argmin(np.abs(self.device_poles - zero.zero))]
+        return bool(abs(p - zero.zero) < abs(p.real))
+
+    def to_json(self) -> dict:
+        crit = self.critical
+        return {"order": int(self.order), "fit_residual": float(self.fit_residual),
+                "noise_rel": float(self.noise_rel), "converged": bool(self.converged),
+                "rhp_zeros": self.rhp_zeros,
+                "critical_pole": None if crit is None else crit.to_json(),
+                "zeros_in_band": [z.to_json() for z in self.zeros
+                                  if z.in_band and z.zero.real > -50.0]}
+
+
+def _mutual_partner(zeros: np.ndarray, other: np.ndarray, i: int) -> complex | None:
+    """The companion's zero matched to ``zeros[i]``: nearest to it and it nearest back."""
+    if other.size == 0:
+        return None
+    j = int(np.argmin(np.abs(other - zeros[i])))
+    if int(np.argmin(np.abs(zeros - other[j]))) != i:
+        return None
+    return complex(other[j])
+
+
+def _zero_uncertainties(zeros, other, dev, z_at, level):
+    """(real, imag) one-sigma uncertainty per zero (module docstring); ``level`` is the
+    larger of the noise and the fit residual (the model's own error acts as noise)."""
+    from .assess import d_noise_std  # assess builds on this module, not the other way
+
+    out = []
+    for i, z in enumerate(zeros):
+        partner = _mutual_partner(zeros, other, i)
+        dz = 0j if partner is None else partner - z
+        s_axis = np.array([1j * z.imag])
+        std = level * d_noise_std(z_at(s_axis), dev.transfer(s_axis), "admittance")[0]
+        h = 1e-6 * max(abs(z), 1.0)
+        dd = (_det_at(dev, z_at, z + h) - _det_at(dev, z_at, z - h)) / (2 * h)
+        u_n = std / abs(dd) if dd != 0 and np.isfinite(dd) else np.inf
+        out.append((float(np.hypot(dz.real, u_n)), float(np.hypot(dz.imag, u_n))))
+    return out
+
+
+def _det_at(dev: ComplexStateSpace, z_at, s: complex) -> complex:
+    y = dev.transfer(np.array([s]))[0]
+    z = z_at(np.array([s]))[0]
+    m = np.eye(2) + z @ y
+    return complex(m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0])
+
+
+def _distinct(values: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """``values`` without repeats (a pole with a rank-two residue has two states)."""
+    out: list[complex] = []
+    for v in values:
+        if all(abs(v - w) > rtol * max(abs(v), 1.0) for w in out):
+            out.append(complex(v))
+    return np.array(out)
+
+
+def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
+                noise_rel: float) -> ModelRoute:
+    """Fit the device scan, close it with the grid and find the zeros of D.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (n,)
+        Hz, strictly increasing (the mirror-completed data; not at the grid's axis poles).
+    y_msd : ndarray, shape (n, 2, 2)
+        Device MSD admittance, S.
+    f1_hz : float
+        Fundamental, Hz.
+    grid : SeriesRLC, MeasuredGrid or similar
+        ``r_ohm``, ``l_h``, ``c_f`` for the exact series branch; otherwise its
+        ``impedance(freq_hz, f1_hz)`` samples are fitted.
+    noise_rel : float
+        Noise level of the scan (:mod:`apsam.noise`), the order target.
+
+    Returns
+    -------
+    ModelRoute
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    best, companion, converged = fit_device(f, y_msd, f1_hz, noise_rel)
+    dev = msd_model(best, f1_hz)
+    grid_y = grid_admittance_model(grid, f, f1_hz, noise_rel)
+    zeros = transmission_zeros(dev + grid_y)
+    other = transmission_zeros(msd_model(companion, f1_hz) + grid_y)
+    exact = getattr(grid, "impedance_at", None)
+    if exact is not None:
+        def z_at(s):
+            return exact(s, f1_hz)
+    else:
+        def z_at(s):
+            return np.linalg.inv(grid_y.transfer(s))
+    zeros = zeros[np.argsort(-zeros.real, kind="stable")]
+    unc = _zero_uncertainties(zeros, other, dev, z_at, max(noise_rel, best.rms_rel))
+    lo, hi = float(f[0]), float(f[-1])
+    items = tuple(ModelZero(complex(z), u, bool(lo <= z.imag / TWO_PI <= hi))
+                  for z, u in zip(zeros, unc, strict=True))
+    return ModelRoute(order=best.n_poles, fit_residual=best.rms_rel, noise_rel=float(noise_rel),
+                      converged=converged, zeros=items,
+                      device_poles=_distinct(np.linalg.eigvals(dev.a)) if dev.a.size
+                      else np.zeros(0),
+                      band_hz=(lo, hi), device=dev, z_at=z_at)

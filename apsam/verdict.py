@@ -1,0 +1,232 @@
+"""The verdict: the winding, the global model and the critical pole reconciled.
+
+Rules (each a warning in words when it bites):
+
+1. The count is the winding of the sampled D path (:mod:`apsam.idta`), except in the intervals
+   the samples cannot settle (:mod:`apsam.evidence`: the path near the origin, the gap at
+   f1, narrow device resonances), where the global model's D is inserted into the path. Such
+   an interval is only taken as settled when the model's zeros near it are more than
+   :data:`apsam.evidence.SIGNIFICANCE` uncertainties from the axis.
+2. The count must equal the model's, from the eigenvalues of its realisation
+   (:mod:`apsam.model_route`); a failed model or a disagreement leaves the verdict unresolved,
+   naming both counts and the model's zeros that differ.
+3. No zero near the axis within three uncertainties: not the critical pole, not a zero of the
+   model that shapes the path between samples.
+4. A zero of the model at or beyond the data's ends that is not clearly stable leaves the
+   verdict unresolved, with the frequency range to measure.
+5. A resolved verdict comes with its critical pole (the local estimate, or the model's
+   rightmost zero in the band where the local one is missing or clearly left of it), or
+   with the reason why there is none.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from . import crossings as cr
+from . import evidence as ev
+from . import idta
+from .results import CriticalPole, UnresolvedInterval
+
+TWO_PI = 2.0 * np.pi
+
+
+def path_count(f: np.ndarray, d: np.ndarray, f1: float) -> tuple[list, idta.Winding]:
+    """Crossings (with the cubic path refinement) and the winding of a sampled D path."""
+    f_ref, d_ref = cr.refine_path(f, d)
+    cross = [dataclasses.replace(c, interval=int(np.clip(np.searchsorted(f, c.freq_hz) - 1, 0,
+                                                         f.size - 2)))
+             for c in cr.crossings(f_ref, d_ref)]
+    types = np.array([c.type for c in cross], dtype=int)
+    return cross, idta.winding(f_ref, d_ref, types, f1)
+
+
+@dataclasses.dataclass(frozen=True)
+class Decision:
+    """What :func:`decide` concludes."""
+
+    count: int | None
+    resolved: bool
+    notes: list[str]
+    unresolved: list[UnresolvedInterval]
+    critical_pole: CriticalPole | None
+    model_agrees: bool | None
+
+
+def _suspects(prep, path, model) -> list[ev.Suspect]:
+    out = [ev.Suspect(u.fmin_hz, u.fmax_hz, "ambiguous", u.reason) for u in path.ambiguous]
+    if model is None:
+        return out
+    gap = ev.f1_gap(prep.f, prep.f1)
+    if gap is not None and ev.zeros_near(model, gap[0], gap[1], 0.0):
+        out.append(ev.Suspect(gap[0], gap[1], "f1-gap",
+                              f"a zero of D lies in the gap at f1 ({gap[0]:g} to {gap[1]:g} "
+                              "Hz, where no perturbation is injected): measure closer to f1, "
+                              f"e.g. at f1 +- {0.25 * (gap[1] - gap[0]):.2g} Hz"))
+    return out + ev.narrow_resonances(prep.f, model, prep.y.matrix)
+
+
+def _hybrid_count(prep, model, suspects) -> int | None:
+    """The winding with the model's D inserted in the suspect intervals."""
+    from .assess import axis_pole_factor  # assess builds on this module
+
+    def d_model(x):
+        return model.determinant(x) * axis_pole_factor(x, prep.poles, prep.alphas)
+
+    f_h, d_h = ev.hybrid_path(prep.f, prep.d, [(s.fmin_hz, s.fmax_hz) for s in suspects],
+                              d_model, lambda a, b: ev.feature_step_hz(model, a, b))
+    count = path_count(f_h, d_h, prep.f1)[1].rhp_zeros
+    return count if count >= 0 else None
+
+
+def _near_axis_zeros(prep, model, cp_local) -> list:
+    """The model's in-band zeros that shape the path between samples (within two sample
+    intervals' scale of the axis, ``4 pi df``) and are within the significance of it. A zero
+    that the local critical-pole estimate places more precisely (the same zero within their
+    combined uncertainty) is judged by that estimate instead (:func:`_check_pole`)."""
+    out = []
+    for z in model.zeros:
+        if not z.in_band or model.is_doublet(z):
+            continue
+        reach = 2.0 * TWO_PI * ev.local_spacing(prep.f, z.freq_hz)
+        if abs(z.zero.real) >= reach or abs(z.zero.real) > ev.SIGNIFICANCE * z.uncertainty[0]:
+            continue
+        if cp_local is not None and cp_local.uncertainty is not None:
+            u = np.hypot(cp_local.uncertainty[0], z.uncertainty[0])
+            mirror = cp_local.mirror(prep.f1)
+            if min(abs(cp_local.zero - z.zero), abs(mirror - z.zero)) <= ev.SIGNIFICANCE * u \
+                    and cp_local.uncertainty[0] < z.uncertainty[0]:
+                continue
+        out.append(z)
+    return out
+
+
+def _model_pole(prep, model, zero) -> CriticalPole:
+    """A :class:`CriticalPole` from a model zero (anchor columns from the model's D)."""
+    w = zero.zero.imag
+    h = 1e-4 * max(abs(w), 1.0)
+    dd = model.determinant(np.array([w - h, w, w + h]) / TWO_PI)
+    slope = (dd[2] - dd[0]) / (2 * h)  # dD/dw on the axis
+    return CriticalPole(float(zero.zero.real), float(w), float(w / TWO_PI), float(dd[1].real),
+                        float(slope.imag), float(-slope.real), "model",
+                        (float(zero.uncertainty[0]), float(zero.uncertainty[1])))
+
+
+def choose_critical_pole(prep, cp_local, model, notes) -> CriticalPole | None:
+    """Rule 5 of the module docstring."""
+    crit = None if model is None else model.critical
+    if crit is None or not np.isfinite(crit.uncertainty[0]):
+        return cp_local
+    if cp_local is None:
+        notes.append("the local critical-pole estimate found no valid root; the critical pole "
+                     "is the global model's rightmost zero in the data band")
+        return _model_pole(prep, model, crit)
+    u_local = cp_local.uncertainty[0] if cp_local.uncertainty is not None else 0.0
+    if crit.zero.real > cp_local.real + ev.SIGNIFICANCE * np.hypot(u_local, crit.uncertainty[0]):
+        notes.append(f"the local estimate {cp_local.real:.4g} {cp_local.imag:+.5g}j is not the "
+                     f"rightmost zero: the global model has {crit.zero.real:.4g} "
+                     f"{crit.zero.imag:+.5g}j, reported as the critical pole")
+        return _model_pole(prep, model, crit)
+    return cp_local
+
+
+def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
+           noise_rel: float) -> Decision:
+    """Reconcile the path, the model and the critical pole (module docstring).
+
+    ``prep`` and ``path`` are :class:`apsam.assess.Prepared` and
+    :class:`apsam.assess.PathReading`; ``model`` a :class:`apsam.model_route.ModelRoute` or
+    None; ``cp_local`` the local critical-pole estimate or None.
+    """
+    notes: list[str] = list(path.hard)
+    unresolved: list[UnresolvedInterval] = []
+    resolved = not path.hard
+    count = path.count
+    suspects = _suspects(prep, path, model)
+
+    def flag(fmin, fmax, text):
+        unresolved.append(UnresolvedInterval(float(fmin), float(fmax), text))
+
+    if model is not None and not model.converged:
+        notes.append(f"the global model fits the scan to {model.fit_residual:.2g} (relative "
+                     f"RMS), above its noise level {noise_rel:.2g}: the data are not "
+                     "smooth to their noise somewhere")
+    for s in suspects:
+        ok, why = (False, "there is no model to settle it") if model is None else \
+            ev.settled(model, s)
+        if not ok:
+            resolved = False
+            flag(s.fmin_hz, s.fmax_hz, f"{s.text}; {why}")
+            notes.append(f"[{s.fmin_hz:g}, {s.fmax_hz:g}] Hz: {s.text} ({why}); add samples "
+                         "there")
+        elif s.kind != "ambiguous":
+            notes.append(s.text)
+    if suspects and model is not None and form == "admittance" and count is not None:
+        hybrid = _hybrid_count(prep, model, suspects)
+        if hybrid != count:
+            where = ", ".join(f"[{s.fmin_hz:g}, {s.fmax_hz:g}]" for s in suspects[:4])
+            notes.append(f"between samples in {where} Hz the path was taken from the global "
+                         f"model: the count is {hybrid}, the samples alone give {count}")
+        count = hybrid
+    if model is not None:
+        for s in ev.beyond_range(model, prep.f):
+            resolved = False
+            flag(s.fmin_hz, s.fmax_hz, s.text)
+            notes.append(s.text)
+    if not path.wind.converged:
+        w = path.wind
+        notes.append(f"the ends of the data do not close the D curve clearly (|D| grows like "
+                     f"|f - f1|^{w.slopes[0]:.2f} and ^{w.slopes[1]:.2f} at the two ends, end "
+                     f"directions {np.degrees(w.closure_gap_rad):.0f} deg from the expected "
+                     "closure): extend the frequency range")
+        if model is None or not model.converged:
+            resolved = False
+    model_count = None if model is None else model.rhp_zeros
+    agrees = None if (model_count is None or count is None) else bool(model_count == count)
+    if model is None:
+        resolved = False
+    elif agrees is False:
+        resolved = False
+        rhp = [z for z in model.zeros if z.zero.real > 0]
+        notes.append(f"the winding counts {count} RHP zero(s), the global model {model_count}"
+                     + (" (" + ", ".join(f"{z.zero.real:.3g} {z.zero.imag:+.5g}j"
+                                         for z in rhp[:4]) + ")" if rhp else "")
+                     + ": the data do not settle the count; refine the sampling there")
+    if gnc_disagrees and not suspects:
+        resolved = False
+        notes.append("the GNC's count differs from the D trajectory's on the same samples: the "
+                     "data are too sparse somewhere; refine the sampling")
+    if model is not None:
+        for z in _near_axis_zeros(prep, model, cp_local):
+            resolved = False
+            flag(z.freq_hz - 0.5, z.freq_hz + 0.5,
+                 f"the model's zero {z.zero.real:.3g} {z.zero.imag:+.5g}j is within "
+                 f"{ev.SIGNIFICANCE:g} uncertainties ({z.uncertainty[0]:.2g} 1/s) of the axis")
+            notes.append(f"a zero of D at {z.zero.real:.3g} {z.zero.imag:+.5g}j "
+                         f"({z.freq_hz:.2f} Hz) is within {ev.SIGNIFICANCE:g} uncertainties "
+                         "of the axis: the margin is not significant")
+    cp = choose_critical_pole(prep, cp_local, model, notes)
+    resolved = _check_pole(cp, count, resolved, notes)
+    if resolved and cp is None:
+        notes.append("no critical pole: neither the local fits nor the global model locate a "
+                     "zero of D in the data band")
+    return Decision(count, bool(resolved and count is not None), notes, unresolved, cp, agrees)
+
+
+def _check_pole(cp, count, resolved: bool, notes: list[str]) -> bool:
+    """Rule 3 for the critical pole, and its side against the count."""
+    if cp is None:
+        return resolved
+    if count is not None and (cp.real > 0) != (count > 0):
+        resolved = False
+        notes.append(f"the critical pole's real part ({cp.real:.3g} 1/s) disagrees with "
+                     f"the count ({count} RHP zero(s)); refine the sampling near "
+                     f"{cp.freq_hz:g} Hz")
+    if cp.uncertainty is not None and abs(cp.real) <= ev.SIGNIFICANCE * cp.uncertainty[0]:
+        resolved = False
+        notes.append(f"the critical pole's real part {cp.real:.3g} 1/s is within "
+                     f"{ev.SIGNIFICANCE:g} uncertainties ({cp.uncertainty[0]:.2g} 1/s) of "
+                     "zero: the margin is not significant")
+    return resolved
