@@ -39,6 +39,17 @@ def test_emt_sweep_default_tricks_within_half_percent(rig):
     assert err.max() <= 5e-3, err
 
 
+def test_emt_seed_plan_within_five_hundredths_percent(rig):
+    # issue 18: the integer planner and the rotating-phasor tones leave the seed sweep's
+    # accuracy where it was (measured 2.75e-4 of ||Y|| before them, worst at 49 Hz, the
+    # settling transient of the slow loops next to f1); 0.05 % is the issue's bound
+    from sweep import seed_plan
+
+    r = run_sweep(rig, seed_plan(50), workers=1)
+    assert len(r) == 320 and r.meta["runs"]["n_runs"] == 16
+    assert _rel(r, rig).max() <= 5e-4
+
+
 @pytest.mark.slow
 def test_emt_plain_single_tone_within_half_percent_and_agrees(rig):
     plain = run_sweep(rig, PLAN, workers=2, mirror=False, multitone=False,
