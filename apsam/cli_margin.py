@@ -286,23 +286,23 @@ def _differences(res) -> list[dict]:
 
 
 def summary_lines(res, *, data: str, grid: str, timing: dict) -> list[str]:
-    u = res.unit
+    u = "" if res.unit == "-" else f" {res.unit}"
     lines = [f"scan: {data}", f"grid: {grid}",
-             f"parameter: {res.parameter} ({u}) over {res.range[0]:g} .. {res.range[1]:g}, "
+             f"parameter: {res.parameter} ({res.unit}) over {res.range[0]:g} .. {res.range[1]:g}, "
              f"{len(res.p)} values evaluated"]
     if res.boundaries:
         for b in res.boundaries:
             unc = "" if b.uncertainty is None else f" +- {b.uncertainty:.2g}"
             at = "" if not np.isfinite(b.zero) else f", at {b.zero.imag / (2 * np.pi):.4g} Hz"
-            lines.append(f"boundary: {res.parameter} = {b.value:.6g}{unc} {u} (RHP zeros "
+            lines.append(f"boundary: {res.parameter} = {b.value:.6g}{unc}{u} (RHP zeros "
                          f"{b.rhp_below} below, {b.rhp_above} above; {b.method}{at})")
     else:
         lines.append("boundary: none in the range")
     op = res.operating_json()
     if op is not None:
-        text = f"operating value: {op['value']:.6g} {u}"
+        text = f"operating value: {op['value']:.6g}{u}"
         if op["boundary"] is not None:
-            text += f"; distance to the boundary {op['distance']:+.4g} {u}"
+            text += f"; distance to the boundary {op['distance']:+.4g}{u}"
             if op["ratio"] is not None:
                 text += f" (boundary / operating = {op['ratio']:.4g})"
         lines.append(text)
@@ -311,14 +311,14 @@ def summary_lines(res, *, data: str, grid: str, timing: dict) -> list[str]:
         if wb.boundaries:
             for b in wb.boundaries:
                 lines.append(f"white box (operating point re-solved): {res.parameter} = "
-                             f"{b.value:.6g} {u} (eigenvalues with Re > 0: {b.rhp_below} "
+                             f"{b.value:.6g}{u} (eigenvalues with Re > 0: {b.rhp_below} "
                              f"below, {b.rhp_above} above)")
         else:
             k = int(np.nanargmax(wb.real))
             lines.append(f"white box: no boundary; largest real part {wb.real[k]:.4g} 1/s at "
                          f"{res.parameter} = {wb.p[k]:.6g}")
         for d in _differences(res):
-            lines.append(f"one scan - white box: {d['difference']:+.4g} {u}"
+            lines.append(f"one scan - white box: {d['difference']:+.4g}{u}"
                          + (f" ({100 * d['relative']:+.3g} %)" if d["relative"] is not None
                             else ""))
     lines.append("locus (p, sigma 1/s, f Hz, RHP zeros, resolved):")
