@@ -4,10 +4,13 @@ The device is one scan ``Y_DFIG(jw)`` (fixed: the screening assumption that the 
 operating point does not move with the grid) and the grid is a white-box family
 ``Z_grid(s; p)``. For every value ``p`` of the parameter this module finds
 
-* the RHP-zero count of ``D(s; p) = det(I + Z_grid(s; p) Y_DFIG(s))`` by the winding of
-  :func:`apsam.assess.assess` (its ``rhp_zeros`` and ``resolved``), and
+* the RHP-zero count of ``D(s; p) = det(I + Z_grid(s; p) Y_DFIG(s))`` by the winding of its
+  trajectory, read as :func:`apsam.assess.assess` reads it (:func:`winding_count`: the same
+  public functions, without the assessment's model-route and GNC cross-checks, which fit
+  global models and would cost far more than the count at every p; ``counter="assess"``
+  runs the full assessment at every p instead), and
 * the critical zero ``sigma(p) + j omega(p)`` of D: the rightmost of the roots found by the
-  assessment's own ``"yfit"`` estimator (global search over the whole trajectory) and by
+  ``"yfit"`` estimator's search (:func:`global_roots`, over the whole trajectory) and by
   *continuation*: local rational fits of the device started from the roots at the nearest
   values of ``p`` already evaluated (:func:`continued_roots`). Continuation keeps the locus
   where the global search's window is too short for a zero that has moved away from the axis
