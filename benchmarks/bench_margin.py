@@ -5,10 +5,15 @@ compensation level in 1 % steps over 0..60 % (61 levels, the count only, no crit
 which brackets the boundary to +-0.5 %. ``margin``: the adaptive locus with the critical zero
 at every level and the boundary by root-finding (to ~1e-5 in k, with its uncertainty).
 Prints CPU (time.process_time) and wall times, the ratio, and both answers. Needs the
-reference folder ``../shared/reference/external/ztool-2lvsc`` (skips otherwise). Run from
-the repository root::
+reference folder ``../shared/reference/external/ztool-2lvsc`` (skips otherwise).
 
-    python3 benchmarks/bench_margin.py
+``--hil``: the paper-hil acceptance instead. One sweep of the EMT model at Cs = 1000 uF
+(``apsam sweep --scenario paper-hil --plan seed``), then ``apsam margin`` on it with the
+white-box boundary beside it (eigenvalues, operating point re-solved at every Cs), and the
+same from the exact linearised admittance (no DATA). That separates the measurement's part
+of the difference from the screening assumption's. Run from the repository root::
+
+    python3 benchmarks/bench_margin.py [--hil]
 """
 
 from __future__ import annotations
@@ -16,7 +21,9 @@ from __future__ import annotations
 import json
 import os
 import platform
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -45,7 +52,32 @@ def timed(fun):
     return out, time.process_time() - c, time.perf_counter() - w
 
 
+def hil() -> int:
+    """The paper-hil acceptance (see the module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        scan = Path(tmp) / "y.csv"
+        _, c0, w0 = timed(lambda: subprocess.run(
+            ["apsam", "sweep", "--scenario", "paper-hil", "--plan", "seed", "--out", str(scan),
+             "--workers", "1", "--quiet"], check=True, capture_output=True))
+        print(f"sweep at 1000 uF: {c0:.2f} s CPU here (children not counted), {w0:.2f} s wall")
+        for label, data in (("swept scan", [str(scan)]), ("exact linearised Y", [])):
+            run = subprocess.run(["apsam", "margin", *data, "--scenario", "paper-hil",
+                                  "--vary", "grid.cs=5e-4:1.1e-3", "--json"], check=True,
+                                 capture_output=True, text=True)
+            js = json.loads(run.stdout)
+            b, w = js["boundaries"][0], js["white_box"]["boundaries"][0]
+            d = js["white_box"]["difference"][0]
+            print(f"{label}: one scan Cs* = {1e6 * b['value']:.3f} +- "
+                  f"{1e6 * b['uncertainty']:.3f} uF (RHP {b['rhp_below']} -> {b['rhp_above']}, "
+                  f"{b['freq_hz']:.3f} Hz); white box {1e6 * w['value']:.3f} uF; difference "
+                  f"{1e6 * d['difference']:+.4f} uF ({100 * d['relative']:+.4f} %); "
+                  f"{js['timing']['cpu_s']:.2f} s CPU, {js['timing']['wall_s']:.2f} s wall")
+    return 0
+
+
 def main() -> int:
+    if "--hil" in sys.argv[1:]:
+        return hil()
     if not ZTOOL.is_dir():
         print(f"skipped: {ZTOOL} absent")
         return 0
