@@ -70,7 +70,7 @@ def case(seed, name):
     c_f = C if name in ("c", "k") else None
     dev, z0 = sy.place_critical_zero(dev0, F1, R, L, c_f, 0.0)
     base = SeriesRLC(R, L, c_f)
-    return dev, z0, base, series_family(base, name, F1)
+    return dev, z0, base, series_family(base, name, F1, s_base_va=2e6, v_base_v=690.0)
 
 
 def run_margin(dev, family, lo, hi, kind=1.0, c_f=C, **kw):
@@ -82,7 +82,8 @@ def run_margin(dev, family, lo, hi, kind=1.0, c_f=C, **kw):
 
 # seeds chosen among the first twelve for which the exact boundary is unique in the range
 # and inside the domain rule (asserted below)
-@pytest.mark.parametrize("seed,name", [(6, "c"), (10, "c"), (2, "l"), (8, "r"), (6, "k")])
+@pytest.mark.parametrize("seed,name", [(6, "c"), (10, "c"), (2, "l"), (8, "r"), (6, "k"),
+                                       (6, "scr")])
 def test_boundary_matches_exact_zeros(seed, name):
     dev, z0, _base, fam = case(seed, name)
     p0 = fam.operating
