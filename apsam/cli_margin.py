@@ -140,7 +140,7 @@ class _ScenarioGrid:
     def scenario(self, p: float):
         if p not in self._cache:
             self._cache[p] = self.emt.load_scenario(
-                self.name, [*self.sets, f"{self.field}={p!r}"])
+                self.name, [*self.sets, f"{self.field}={float(p)!r}"])
         return self._cache[p]
 
     def grid(self, p: float) -> SeriesRLC:
