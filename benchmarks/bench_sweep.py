@@ -17,6 +17,8 @@ much less so):
   x workers)`` (runs whose adaptive step exceeds 20 us can beat it);
 * ``apsam sweep --scenario S --plan seed --quiet --out y.csv`` as a command (start-up
   included), median of ``--repeat``, wall and CPU of the process tree;
+* start-up: what a fresh process spends before the first run (imports, operating point,
+  kernel cache load, planner), by phase;
 * resume: a 0.5 Hz sweep over +-300 Hz, uninterrupted vs resumed from a checkpoint
   holding the first half of its finished runs (what an interrupt leaves);
 * ``solve_ivp`` (RK45, no ``max_step``) on a subset of the plain sweep's runs at the
@@ -245,6 +247,39 @@ def bench_cli(scenario, overrides, repeat):
     return statistics.median(walls), statistics.median(cpus), walls
 
 
+_STARTUP = r"""
+import sys, time
+T, C = time.perf_counter(), time.process_time()
+out = []
+def mark(name):
+    global T, C
+    t, c = time.perf_counter(), time.process_time()
+    out.append((name, t - T, c - C)); T, C = t, c
+import numpy; mark("import numpy")
+import numba; mark("import numba")
+import scipy.optimize; mark("import scipy.optimize (emt.equilibrium)")
+import apsam.cli, apsam.io; mark("import apsam.cli, apsam.io")
+import emt, emt.simulation; mark("import emt (kernel: stale-cache check)")
+from sweep.rig import as_rig
+from sweep.core import run_sweep
+from sweep.injection import InjectionDesign, design_sweep
+from sweep.plan import seed_plan
+mark("import sweep")
+rig = as_rig(sys.argv[1], tuple(sys.argv[2:])); mark("scenario + operating point")
+rig.warm_up(); mark("kernel cache load (warm-up)")
+design_sweep(seed_plan(rig.f1_hz), InjectionDesign(settle_s=rig.settle_s), dt_s=rig.dt_s,
+             dt_max_s=rig.dt_max_s); mark("planner, first call (seed)")
+for name, w, c in out:
+    print(f"  {name:42s} wall {w:6.3f} s  CPU {c:6.3f} s")
+"""
+
+
+def bench_startup(scenario, overrides):
+    """What a fresh process spends before the first run (imports, operating point, kernel
+    cache load, planner); forked workers inherit all of it."""
+    subprocess.run([sys.executable, "-c", _STARTUP, scenario, *overrides], check=True)
+
+
 def bench_resume(rig, workers):
     from sweep import run_sweep
     from sweep.plan import uniform_plan
@@ -356,6 +391,10 @@ def main() -> int:
         print(f"\napsam sweep --scenario {args.scenario} --plan seed --quiet --out y.csv: "
               f"median wall {wall:.2f} s, CPU {cpu:.2f} s (all walls "
               f"{[round(w, 2) for w in walls]}); {_load()}; before: {BEFORE_CLI_SEED}")
+
+    if not args.skip_cli:
+        print(f"\nstart-up of a fresh process before the first run; {_load()}:")
+        bench_startup(args.scenario, overrides)
 
     if not args.skip_resume:
         n, n_runs, full, part, same = bench_resume(rig, args.workers)
