@@ -26,13 +26,23 @@ Fewer runs, same answer (each a switch of :class:`InjectionDesign`)
   members are chosen so that no second-order product of two tones (of any sign, with the
   fundamental) lands on a measured bin: with ``d_k = fp_k - f1`` the dq-frame offsets, no
   ``|d_k|`` equals ``|d_i| + |d_j|`` or ``||d_i| - |d_j||`` (``i = j`` included). Tones get
-  amplitude ``amplitude / sqrt(n)`` so the RMS of the multitone equals the single tone's,
-  with Schroeder phases to keep its crest factor low.
+  amplitude ``amplitude / n``, so the multitone's peak never exceeds the single tone's, with
+  Schroeder phases to keep its crest factor low.
 * ``adaptive_step``: each run's integration step is chosen from its highest frequency
   (``points_per_cycle`` samples per period, never above the device's ``dt_max_s``), its
   FFT window is the shortest holding an integer number of periods of f1 and of its own
   tones (a run of 10 Hz-spaced tones needs 0.1 s, not the plan's 1 s), and its waveforms
   are recorded decimated to a rate just fast enough for its bins.
+
+Planning in exact integers
+--------------------------
+Every frequency is an integer multiple of the plan's grid (:attr:`FrequencyPlan.grid`, the
+gcd of the plan and f1), so offsets, windows (``1 / (grid * gcd(f1, d))``), collision tests
+and bins are integer arithmetic: the multitone packing is a first-fit over a table of pair
+sums (:func:`_pack_ints`, compiled), and the window classes are merged by a local search
+whose packings are memoised (:func:`merge_window_classes`). 8000 points plan in ~0.02 s
+(the rational planner took minutes), with the same runs as before on the seed and uniform
+plans (tests/test_sweep_plan.py).
 """
 
 from __future__ import annotations
