@@ -59,6 +59,7 @@ def test_stripped_problems_finds_outputs():
 
 @pytest.mark.parametrize("path", LESSONS, ids=lambda p: p.stem)
 def test_outputs_stripped(path):
+    nbformat.validate(nbformat.read(path, as_version=4))  # a valid v4 notebook
     assert stripped_problems(path.read_text()) == []
     # and the committed version, where the file is tracked
     rel = path.relative_to(ROOT).as_posix()
