@@ -43,6 +43,7 @@ import dataclasses
 import warnings as _warnings
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import crossings as cr
 from . import idta
@@ -445,6 +446,15 @@ def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimat
     if complete_mirror not in ("auto", True, False):
         raise InputError(f"complete_mirror must be 'auto', True or False, got "
                          f"{complete_mirror!r}")
+    # one BLAS thread: the assessment's matrices are small (at most a few thousand rows by a
+    # hundred columns) and OpenBLAS's threads cost more than they give there (Z-tool's scan:
+    # 32 s CPU with two threads on a loaded 2-core machine, 1.25 s with one)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _assess(device, grid, form, estimator, noise_rel, complete_mirror)
+
+
+def _assess(device, grid, form, estimator, noise_rel, complete_mirror) -> Assessment:
+    """:func:`assess` after its argument checks."""
     prep = prepare(device, grid, form, complete_mirror)
     estimated = estimate_noise_rel(prep.f, prep.y.matrix)
     noise = float(noise_rel) if noise_rel is not None else (

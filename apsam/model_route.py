@@ -43,6 +43,10 @@ from .vector_fit import VectorFit, fit_response, initial_poles
 #: Pole counts tried, in order.
 ORDERS = (2, 4, 6, 8, 10, 12, 16, 20, 24, 32, 40)
 
+#: A stable zero within this fraction of a device pole's distance to the axis from that pole
+#: is a doublet (:meth:`ModelRoute.is_doublet`): the pair nearly cancels in D.
+DOUBLET_FRACTION = 0.25
+
 #: An order step that lowers the residual by less than this fraction does not count as a gain.
 PLATEAU_GAIN = 0.2
 
@@ -278,8 +282,8 @@ class ModelRoute:
 
     @property
     def critical(self) -> ModelZero | None:
-        """The rightmost zero in the data band, stable doublets left out: a stable zero closer
-        to a pole of the device model than that pole is to the axis is the device's own mode,
+        """The rightmost zero in the data band, stable doublets left out: a stable zero next to
+        a pole of the device model (:meth:`is_doublet`) is the device's own mode,
         which the grid hardly moves (and whose damping the fit places poorly), not the mode
         of the interaction the criterion is about."""
         for z in self.zeros:
@@ -288,12 +292,13 @@ class ModelRoute:
         return None
 
     def is_doublet(self, zero: ModelZero) -> bool:
-        """A stable zero closer to a pole of the device model than that pole is to the axis:
-        the pair nearly cancels in D and turns the path by much less than the zero alone."""
+        """A stable zero within ``DOUBLET_FRACTION`` of a device-model pole's distance to the
+        axis from that pole: the pair nearly cancels in D and turns the path by much less than
+        the zero alone."""
         if zero.zero.real > 0 or self.device_poles.size == 0:
             return False
         p = self.device_poles[np.argmin(np.abs(self.device_poles - zero.zero))]
-        return bool(abs(p - zero.zero) < abs(p.real))
+        return bool(abs(p - zero.zero) < DOUBLET_FRACTION * abs(p.real))
 
     def to_json(self) -> dict:
         crit = self.critical

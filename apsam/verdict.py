@@ -124,10 +124,17 @@ def choose_critical_pole(prep, cp_local, model, notes) -> CriticalPole | None:
                      "is the global model's rightmost zero in the data band")
         return _model_pole(prep, model, crit)
     u_local = cp_local.uncertainty[0] if cp_local.uncertainty is not None else 0.0
-    if crit.zero.real > cp_local.real + ev.SIGNIFICANCE * np.hypot(u_local, crit.uncertainty[0]):
+    u_both = np.hypot(u_local, crit.uncertainty[0])
+    if crit.zero.real > cp_local.real + ev.SIGNIFICANCE * u_both:
         notes.append(f"the local estimate {cp_local.real:.4g} {cp_local.imag:+.5g}j is not the "
                      f"rightmost zero: the global model has {crit.zero.real:.4g} "
                      f"{crit.zero.imag:+.5g}j, reported as the critical pole")
+        return _model_pole(prep, model, crit)
+    same = min(abs(cp_local.zero - crit.zero), abs(cp_local.mirror(prep.f1) - crit.zero)) \
+        <= ev.SIGNIFICANCE * np.hypot(u_both, np.hypot(*(cp_local.uncertainty or (0, 0))))
+    if same and cp_local.uncertainty is not None and crit.uncertainty[0] < u_local:
+        # the same zero, placed more surely by the whole model (a local window's model-order
+        # term can be large where the device is decoupled or the window poorly conditioned)
         return _model_pole(prep, model, crit)
     return cp_local
 

@@ -85,29 +85,56 @@ def test_trajectory_marks_origin(tmp_path):
     assert len(fig2.axes[0].get_lines()[0].get_xdata()) == 11
 
 
-@pytest.mark.parametrize("stable", [True, False])
-def test_idta_square_last_and_shaded_region(tmp_path, stable):
-    a = hand_built(stable=stable)
+def test_idta_unstable_without_closure_turns(tmp_path):
+    a = hand_built(stable=False)
+    a.extra["closure_rad"] = 0.0  # the data's ends meet: no crossing outside the data
     fig = plots.plot_idta(a)
     ax = fig.axes[0]
     lines = {ln.get_label(): ln for ln in ax.get_lines()}
-    assert list(lines["crossings"].get_ydata()) == [2, 3, 4, 5]
-    last = lines["last crossing"]
+    assert list(lines["crossings of the data"].get_ydata()) == [2, 3, 4, 5]
+    assert "crossings of the closure (outside the data)" not in lines
+    last = lines["last crossing of the closed curve"]
     assert last.get_marker() == "s"
     assert list(last.get_xdata()) == [4] and list(last.get_ydata()) == [5]
-    # level 5 is outside the stable region [1, 3]: drawn red
+    # level 5 is outside the stable region [1, 3]: drawn red, and the title says unstable
     assert same_color(last.get_markerfacecolor(), "tab:red")
     (band,) = ax.patches  # the stable region [1, 3], half a level of margin each side
     assert (band.get_y(), band.get_height()) == (0.5, 3.0)
-    assert ("verdict: stable" if stable else "verdict: unstable") in ax.get_title()
+    assert "verdict: unstable" in ax.get_title()
     tick_text = [t.get_text() for t in ax.get_yticklabels()]
     assert "2 \u2461" in tick_text and "5 \u2460" in tick_text
-    check_written(fig, tmp_path, f"idta_{stable}")
+    check_written(fig, tmp_path, "idta_unstable")
+
+
+def test_idta_draws_the_closure_so_figure_and_title_agree(tmp_path):
+    # the data turn three quarters clockwise (levels 2 -> 5) and the closing arc turns the
+    # curve back one full turn counter-clockwise (the end degree k = -2 case): no net turn,
+    # so the verdict is stable and the closed curve's last crossing is inside the region
+    a = hand_built(stable=True)
+    a.extra["closure_rad"] = -2.0 * np.pi
+    fig = plots.plot_idta(a)
+    ax = fig.axes[0]
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    closing = lines["crossings of the closure (outside the data)"]
+    assert list(closing.get_ydata()) == [5, 4, 3, 2, 1]  # starts at the data's last level
+    last = lines["last crossing of the closed curve"]
+    assert list(last.get_xdata()) == [8] and list(last.get_ydata()) == [1]
+    assert same_color(last.get_markerfacecolor(), "tab:green")
+    assert "verdict: stable" in ax.get_title()
+    check_written(fig, tmp_path, "idta_stable_closed")
+
+
+def test_idta_title_says_unresolved_and_never_stable():
+    a = hand_built(stable=True)
+    a = Assessment(**{**a.__dict__, "resolved": False, "stable": False})
+    assert "not resolved" in plots.plot_idta(a).axes[0].get_title()
+    assert "verdict: stable" not in plots.plot_idta(a).axes[0].get_title()
 
 
 def test_idta_from_tuple_and_empty(tmp_path):
     fig = plots.plot_idta(([Crossing(5.0, 1, 1)], (0, 2)))
-    last = next(ln for ln in fig.axes[0].get_lines() if ln.get_label() == "last crossing")
+    last = next(ln for ln in fig.axes[0].get_lines()
+                if ln.get_label() == "last crossing of the closed curve")
     assert same_color(last.get_markerfacecolor(), "tab:green")
     fig = plots.plot_idta(([], (0, 2)))
     assert fig.axes[0].texts[0].get_text() == "no axis crossings"
