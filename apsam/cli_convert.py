@@ -62,13 +62,16 @@ def run(args) -> int:
         raise InputError(f"{out}: is the input file")
     notes: list[str] = []
     response = read_scan(src, args, notes=notes)
-    meta = dict(response.meta)
+    # how this read was done becomes where the written file came from (a later read of OUT
+    # records its own input_* keys)
+    meta = {(f"source_{k[6:]}" if k.startswith("input_") else k): v
+            for k, v in response.meta.items()}
     meta["converted_from"] = str(src)
     response = response.replace(meta=meta)
     write_response(response, out, overwrite=args.force, frame=args.to)
     summary = {"input": str(src), "output": str(out), "frame": args.to,
-               "input_format": meta.get("input_format"), "input_frame": meta.get(
-                   "input_frame", "msd"), "kind": response.kind, "f1_hz": response.f1_hz,
+               "input_format": meta.get("source_format"), "input_frame": meta.get(
+                   "source_frame", "msd"), "kind": response.kind, "f1_hz": response.f1_hz,
                "msd_points": len(response), "warnings": notes}
     if args.json:
         print(json.dumps(summary))

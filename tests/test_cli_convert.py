@@ -119,8 +119,12 @@ def test_assess_ztool_file_equals_assess_reference(ztool_file, c_f, capsys):
     if kb[3] is None:
         assert ka[3] is None
     else:
-        # the two inputs differ by ~1e-14 relative (the round trip); the pole by as little
-        assert ka[3] == pytest.approx(kb[3], rel=1e-9, abs=1e-9)
+        # the two inputs differ by <= 1.9e-14 relative (the round trip). The critical-pole
+        # estimate does not follow so closely: on these data it moves by up to 5e-5 relative
+        # in sigma for such a change (measured: -13.40366 vs -13.40294 1/s at 0 %, the two
+        # members of the mirror pair; 8.36769 vs 8.36789 at 50 %), an estimator property,
+        # not the reader's. 1e-3 still tells a wrong frame (it changes the RHP count).
+        assert ka[3] == pytest.approx(kb[3], rel=1e-3)
 
 
 # -- an exact synthetic case from every frame -------------------------------------------------
