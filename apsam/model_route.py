@@ -38,7 +38,7 @@ import numpy as np
 import scipy.linalg
 
 from .msd import A_MSD, A_MSD_INV, msd_to_dq
-from .vector_fit import VectorFit, fit_response, initial_poles
+from .vector_fit import StateSpace, VectorFit, fit_response, initial_poles
 
 #: Pole counts tried, in order.
 ORDERS = (2, 4, 6, 8, 10, 12, 16, 20, 24, 32, 40)
@@ -60,37 +60,12 @@ RESIDUAL_FLOOR = 1e-8
 TWO_PI = 2.0 * np.pi
 
 
-@dataclasses.dataclass(frozen=True)
-class ComplexStateSpace:
-    """``H(s) = C (sI - A)^-1 B + D`` with complex matrices (an MSD model)."""
-
-    a: np.ndarray
-    b: np.ndarray
-    c: np.ndarray
-    d: np.ndarray
-
-    def transfer(self, s) -> np.ndarray:
-        s = np.atleast_1d(np.asarray(s, dtype=complex))
-        n = self.a.shape[0]
-        if n == 0:
-            return np.broadcast_to(self.d, (s.size, *self.d.shape)).copy()
-        m = s[:, None, None] * np.eye(n)[None] - self.a[None]
-        x = np.linalg.solve(m, np.broadcast_to(self.b, (s.size, *self.b.shape)))
-        return self.c[None] @ x + self.d[None]
-
-    def __add__(self, other: ComplexStateSpace) -> ComplexStateSpace:
-        """Parallel connection (sum of the transfers)."""
-        return ComplexStateSpace(scipy.linalg.block_diag(self.a, other.a),
-                                 np.vstack([self.b, other.b]), np.hstack([self.c, other.c]),
-                                 self.d + other.d)
-
-
 #: A residue's second singular value below this fraction of its first is dropped (module
 #: docstring of :func:`minimal_realisation`).
 RANK_TOL = 0.1
 
 
-def minimal_realisation(fit: VectorFit) -> ComplexStateSpace:
+def minimal_realisation(fit: VectorFit) -> StateSpace:
     """A minimal complex realisation of a dq-frame fit (Gilbert's, from the residues).
 
     The fit's own realisation keeps one copy of every pole per input column. A generic device
@@ -103,7 +78,7 @@ def minimal_realisation(fit: VectorFit) -> ComplexStateSpace:
     it puts a zero next to the pole at a distance set by the noise, on either side of the axis
     when the pole is lightly damped.
     """
-    if np.any(fit.model.e):
+    if fit.model.e is not None:
         raise ValueError("an improper (s E) device model has no proper realisation here")
     blocks_a, blocks_b, blocks_c = [], [], []
     for p, r in zip(fit.poles, fit.residues, strict=True):
@@ -118,27 +93,27 @@ def minimal_realisation(fit: VectorFit) -> ComplexStateSpace:
             blocks_c.append(u[:, :rank])
     d = fit.model.d.astype(complex)
     if not blocks_a:
-        return ComplexStateSpace(np.zeros((0, 0), complex), np.zeros((0, d.shape[1]), complex),
+        return StateSpace(np.zeros((0, 0), complex), np.zeros((0, d.shape[1]), complex),
                                  np.zeros((d.shape[0], 0), complex), d)
-    return ComplexStateSpace(np.diag(np.concatenate(blocks_a)), np.vstack(blocks_b),
+    return StateSpace(np.diag(np.concatenate(blocks_a)), np.vstack(blocks_b),
                              np.hstack(blocks_c), d)
 
 
-def msd_model(fit: VectorFit, f1_hz: float) -> ComplexStateSpace:
+def msd_model(fit: VectorFit, f1_hz: float) -> StateSpace:
     """The MSD model of a real dq-frame fit, ``A Y_dq(s - j w1) A^-1``, minimal."""
     m = minimal_realisation(fit)
     n = m.a.shape[0]
-    return ComplexStateSpace(m.a + 1j * TWO_PI * f1_hz * np.eye(n), m.b @ A_MSD_INV,
+    return StateSpace(m.a + 1j * TWO_PI * f1_hz * np.eye(n), m.b @ A_MSD_INV,
                              A_MSD @ m.c, A_MSD @ m.d @ A_MSD_INV)
 
 
 def series_rlc_admittance(r_ohm: float, l_h: float, c_f: float | None,
-                          f1_hz: float) -> ComplexStateSpace:
+                          f1_hz: float) -> StateSpace:
     """Exact MSD realisation of ``Z^-1 = diag(1/Z(s), 1/Z(s - 2 j w1))``, series R-L(-C)."""
     shift = 2j * TWO_PI * f1_hz
     if c_f is None:
         a = np.diag([-r_ohm / l_h, -r_ohm / l_h + shift]).astype(complex)
-        return ComplexStateSpace(a, np.eye(2, dtype=complex), np.eye(2) / l_h,
+        return StateSpace(a, np.eye(2, dtype=complex), np.eye(2) / l_h,
                                  np.zeros((2, 2), dtype=complex))
     blk = np.array([[0.0, 1.0], [-1.0 / (l_h * c_f), -r_ohm / l_h]], dtype=complex)
     a = scipy.linalg.block_diag(blk, blk + shift * np.eye(2))
@@ -146,10 +121,10 @@ def series_rlc_admittance(r_ohm: float, l_h: float, c_f: float | None,
     b[1, 0] = b[3, 1] = 1.0
     c = np.zeros((2, 4), dtype=complex)
     c[0, 1] = c[1, 3] = 1.0 / l_h
-    return ComplexStateSpace(a, b, c, np.zeros((2, 2), dtype=complex))
+    return StateSpace(a, b, c, np.zeros((2, 2), dtype=complex))
 
 
-def transmission_zeros(sys: ComplexStateSpace) -> np.ndarray:
+def transmission_zeros(sys: StateSpace) -> np.ndarray:
     """Finite zeros of ``det H(s)`` (rad/s): generalised eigenvalues of the Rosenbrock pencil
     (module docstring)."""
     n = sys.a.shape[0]
@@ -201,7 +176,7 @@ def fit_device(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
 
 
 def grid_admittance_model(grid, freq_hz: np.ndarray, f1_hz: float,
-                          noise_rel: float) -> ComplexStateSpace:
+                          noise_rel: float) -> StateSpace:
     """``Z_grid^-1`` in the MSD: exact for a series R-L(-C) grid, else fitted to the grid's
     samples at ``freq_hz`` like the device."""
     r, l_h = getattr(grid, "r_ohm", None), getattr(grid, "l_h", None)
@@ -254,7 +229,7 @@ class ModelRoute:
         Poles of the fitted device admittance in the MSD (rad/s).
     band_hz : tuple of float
         The data's frequency range.
-    device : ComplexStateSpace
+    device : StateSpace
         The fitted device admittance, MSD (S).
     z_at : callable
         Grid MSD impedance at complex s (rad/s), ``(n,) -> (n, 2, 2)`` ohm.
@@ -267,7 +242,7 @@ class ModelRoute:
     zeros: tuple[ModelZero, ...]
     device_poles: np.ndarray
     band_hz: tuple[float, float]
-    device: ComplexStateSpace
+    device: StateSpace
     z_at: object
 
     def determinant(self, freq_hz: np.ndarray) -> np.ndarray:
@@ -338,7 +313,7 @@ def _zero_uncertainties(zeros, other, dev, z_at, level):
     return out
 
 
-def _det_at(dev: ComplexStateSpace, z_at, s: complex) -> complex:
+def _det_at(dev: StateSpace, z_at, s: complex) -> complex:
     y = dev.transfer(np.array([s]))[0]
     z = z_at(np.array([s]))[0]
     m = np.eye(2) + z @ y

@@ -26,8 +26,8 @@ import numpy as np
 
 
 @dataclasses.dataclass(frozen=True)
-class RealStateSpace:
-    """A real state-space model ``H(s) = C (sI - A)^-1 B + D + s E``.
+class StateSpace:
+    """A state-space model ``H(s) = C (sI - A)^-1 B + D + s E`` (real or complex matrices).
 
     Attributes
     ----------
@@ -37,23 +37,38 @@ class RealStateSpace:
     c : ndarray, shape (p, n)
     d : ndarray, shape (p, m)
         Units of the response.
-    e : ndarray, shape (p, m)
-        Units of the response times s.
+    e : ndarray, shape (p, m), optional
+        Units of the response times s (None: no such term).
     """
 
     a: np.ndarray
     b: np.ndarray
     c: np.ndarray
     d: np.ndarray
-    e: np.ndarray
+    e: np.ndarray | None = None
 
     def transfer(self, s) -> np.ndarray:
         """``H`` at complex ``s`` (rad/s), shape ``(len(s), p, m)``."""
         s = np.atleast_1d(np.asarray(s, dtype=complex))
+        out = np.broadcast_to(self.d, (s.size, *self.d.shape)).astype(complex)
         n = self.a.shape[0]
-        m = s[:, None, None] * np.eye(n)[None] - self.a[None]
-        x = np.linalg.solve(m, np.broadcast_to(self.b, (s.size, *self.b.shape)))
-        return self.c[None] @ x + self.d[None] + s[:, None, None] * self.e[None]
+        if n:
+            m = s[:, None, None] * np.eye(n)[None] - self.a[None]
+            x = np.linalg.solve(m, np.broadcast_to(self.b, (s.size, *self.b.shape)))
+            out = out + self.c[None] @ x
+        if self.e is not None:
+            out = out + s[:, None, None] * self.e[None]
+        return out
+
+    def __add__(self, other: StateSpace) -> StateSpace:
+        """Parallel connection (the sum of the transfers; proper models only)."""
+        if self.e is not None or other.e is not None:
+            raise ValueError("only proper models are added")
+        n1, n2 = self.a.shape[0], other.a.shape[0]
+        a = np.zeros((n1 + n2, n1 + n2), dtype=np.result_type(self.a, other.a))
+        a[:n1, :n1], a[n1:, n1:] = self.a, other.a
+        return StateSpace(a, np.vstack([self.b, other.b]), np.hstack([self.c, other.c]),
+                          self.d + other.d)
 
     @property
     def poles(self) -> np.ndarray:
@@ -170,7 +185,7 @@ def _fit_residues(s, h, weight, poles, improper):
     return real_p, pairs, coef, d, e, fitted
 
 
-def _to_state_space(real_p, pairs, coef, d, e, shape) -> RealStateSpace:
+def _to_state_space(real_p, pairs, coef, d, e, shape, improper) -> StateSpace:
     """Realisation with one copy of the pole block per input column."""
     p_out, m_in = shape
     lam, bvec = _pole_block(real_p, pairs)
@@ -181,7 +196,7 @@ def _to_state_space(real_p, pairs, coef, d, e, shape) -> RealStateSpace:
     for i in range(p_out):
         for j in range(m_in):
             c[i, j * n:(j + 1) * n] = coef[:, i * m_in + j]
-    return RealStateSpace(a, b, c, d.reshape(shape), e.reshape(shape))
+    return StateSpace(a, b, c, d.reshape(shape), e.reshape(shape) if improper else None)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,7 +205,8 @@ class VectorFit:
 
     Attributes
     ----------
-    model : RealStateSpace
+    model : StateSpace
+        Real; ``e`` only for an improper fit.
     rms_rel : float
         Root-mean-square fit residual relative to the data, ``sqrt(sum |H - H_fit|^2 /
         sum |H|^2)`` over all samples and entries (dimensionless).
@@ -204,7 +220,7 @@ class VectorFit:
         The residue matrix of each of ``poles`` (that of ``conj(p)`` is its conjugate).
     """
 
-    model: RealStateSpace
+    model: StateSpace
     rms_rel: float
     n_poles: int
     reflected: int
@@ -254,7 +270,7 @@ def fit_response(s: np.ndarray, h: np.ndarray, n_poles: int, *, weight: np.ndarr
     for _ in range(iterations):
         poles, reflected = _identify_poles(s, flat, weight, poles, improper)
     real_p, pairs, coef, d, e, fit = _fit_residues(s, flat, weight, poles, improper)
-    model = _to_state_space(real_p, pairs, coef, d, e, shape)
+    model = _to_state_space(real_p, pairs, coef, d, e, shape, improper)
     rms = float(np.sqrt(np.sum(np.abs(fit - flat) ** 2) / np.sum(np.abs(flat) ** 2)))
     nr = real_p.size
     res_pairs = coef[nr::2] + 1j * coef[nr + 1::2]
