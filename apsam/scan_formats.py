@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import frames
+from . import frames, io
 from .errors import InputError
 from .response import KINDS, FrequencyResponse
 
@@ -596,8 +596,6 @@ def read_scan_file(path, options: ScanOptions | None = None) -> FrequencyRespons
     InputError
         One line naming the file (and row and column where it applies).
     """
-    from . import io
-
     o = options or ScanOptions()
     path = Path(path)
     where = str(path)
