@@ -43,6 +43,10 @@ from .vector_fit import StateSpace, VectorFit, fit_response, initial_poles
 #: Pole counts tried, in order.
 ORDERS = (2, 4, 6, 8, 10, 12, 16, 20, 24, 32, 40)
 
+#: Zeros farther than this many times the data's half-band from ``j w1`` are at infinity
+#: (:func:`_finite_part`).
+FAR_FACTOR = 10.0
+
 #: A stable zero within this fraction of a device pole's distance to the axis from that pole
 #: is a doublet (:meth:`ModelRoute.is_doublet`): the pair nearly cancels in D.
 DOUBLET_FRACTION = 0.25
@@ -233,6 +237,8 @@ class ModelRoute:
         The fitted device admittance, MSD (S).
     z_at : callable
         Grid MSD impedance at complex s (rad/s), ``(n,) -> (n, 2, 2)`` ohm.
+    f1_hz : float
+        Fundamental, Hz.
     """
 
     order: int
@@ -244,6 +250,7 @@ class ModelRoute:
     band_hz: tuple[float, float]
     device: StateSpace
     z_at: object
+    f1_hz: float = 50.0
 
     def determinant(self, freq_hz: np.ndarray) -> np.ndarray:
         """The model's ``D(jw) = det(I + Z Y)`` at ``freq_hz`` (Hz)."""
@@ -261,10 +268,18 @@ class ModelRoute:
         a pole of the device model (:meth:`is_doublet`) is the device's own mode,
         which the grid hardly moves (and whose damping the fit places poorly), not the mode
         of the interaction the criterion is about."""
+        best = next((z for z in self.zeros if z.in_band and not self.is_doublet(z)), None)
+        if best is None:
+            return None
+        # a real device's zeros come in MSD mirror pairs sigma + j w, sigma + j(2 w1 - w):
+        # report the member above f1 (as the seed does), whichever rounding put first
+        w_mirror = 2.0 * TWO_PI * self.f1_hz - best.zero.imag
         for z in self.zeros:
-            if z.in_band and not self.is_doublet(z):
+            if abs(z.zero.real - best.zero.real) <= 1e-6 * max(1.0, abs(best.zero.real)) \
+                    and abs(z.zero.imag - w_mirror) <= 1e-6 * max(1.0, abs(w_mirror)) \
+                    and z.zero.imag > best.zero.imag and z.in_band:
                 return z
-        return None
+        return best
 
     def is_doublet(self, zero: ModelZero) -> bool:
         """A stable zero within ``DOUBLET_FRACTION`` of a device-model pole's distance to the
@@ -320,6 +335,14 @@ def _det_at(dev: StateSpace, z_at, s: complex) -> complex:
     return complex(m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0])
 
 
+def _finite_part(zeros: np.ndarray, f1_hz: float, far: float) -> np.ndarray:
+    """The zeros within ``far`` (rad/s) of ``j w1``, the centre of the MSD band: farther ones
+    are the zeros at infinity of a strictly proper ``Y + Y_grid`` (an inductive device on an
+    inductive grid), made finite by the fit's small constant term, on either side of the
+    axis. The winding treats infinity through its closure (``D ~ c s^k``); so does this."""
+    return zeros[np.abs(zeros - 1j * TWO_PI * f1_hz) <= far]
+
+
 def _distinct(values: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     """``values`` without repeats (a pole with a rank-two residue has two states)."""
     out: list[complex] = []
@@ -355,8 +378,9 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
     best, companion, converged = fit_device(f, y_msd, f1_hz, noise_rel)
     dev = msd_model(best, f1_hz)
     grid_y = grid_admittance_model(grid, f, f1_hz, noise_rel)
-    zeros = transmission_zeros(dev + grid_y)
-    other = transmission_zeros(msd_model(companion, f1_hz) + grid_y)
+    far = FAR_FACTOR * max(abs(f[0] - f1_hz), abs(f[-1] - f1_hz)) * TWO_PI
+    zeros = _finite_part(transmission_zeros(dev + grid_y), f1_hz, far)
+    other = _finite_part(transmission_zeros(msd_model(companion, f1_hz) + grid_y), f1_hz, far)
     exact = getattr(grid, "impedance_at", None)
     if exact is not None:
         def z_at(s):
@@ -373,4 +397,4 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
                       converged=converged, zeros=items,
                       device_poles=_distinct(np.linalg.eigvals(dev.a)) if dev.a.size
                       else np.zeros(0),
-                      band_hz=(lo, hi), device=dev, z_at=z_at)
+                      band_hz=(lo, hi), device=dev, z_at=z_at, f1_hz=float(f1_hz))
