@@ -577,7 +577,8 @@ def _evaluate(p: float, y: FrequencyResponse, family: GridFamily, seeds, form: s
             from .assess import assess  # the full verdict (model route, GNC) at every p
 
             a = assess(y, grid, form=form, noise_rel=noise_rel)
-            rhp, ok = int(a.rhp_zeros), bool(a.resolved)
+            rhp = -1 if a.rhp_zeros is None else int(a.rhp_zeros)  # -1: not readable
+            ok = bool(a.resolved)
         prep = _prepare(y, grid, form)
         roots = global_roots(prep, wc.d_raw, wc.crossings) + continued_roots(prep, seeds,
                                                                             y.f1_hz)

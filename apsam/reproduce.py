@@ -239,7 +239,8 @@ def seed_row(seed: dict | None) -> dict | None:
 
 def assessment_summary(a) -> dict:
     """Verdict numbers of an Assessment (JSON)."""
-    return {"stable": bool(a.stable), "rhp_zeros": int(a.rhp_zeros),
+    return {"stable": bool(a.stable),
+            "rhp_zeros": None if a.rhp_zeros is None else int(a.rhp_zeros),
             "resolved": bool(a.resolved), "n_points": len(a.freq_hz),
             "n_crossings": len(a.crossings),
             "levels": [int(c.level) for c in a.crossings],

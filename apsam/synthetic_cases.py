@@ -92,8 +92,10 @@ def _near(f_lo, f_hi):
 
 
 def seed_sim(rng, sigma):
-    modes = [(rng.uniform(4.0, 6.5), rng.uniform(0.05, 0.2)),
-             (rng.uniform(15, 80), rng.uniform(0.2, 0.5)), (rng.uniform(100, 300), 0.3)]
+    # the other modes well damped, so that the mode near 5 Hz (dq) is the one the grid moves
+    # to the axis
+    modes = [(rng.uniform(4.0, 6.5), rng.uniform(0.03, 0.12)),
+             (rng.uniform(15, 80), rng.uniform(0.5, 0.7)), (rng.uniform(100, 300), 0.6)]
     base = sy.modal_device(rng, modes)
     g = np.linspace(0.02, 3.0, 40)
     dev = _tune(base.scaled, sigma, _near(52.0, 60.0), gains=np.concatenate([-g[::-1], g]))

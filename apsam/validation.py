@@ -668,12 +668,12 @@ def apsam_pole(scenario, branch: str, *, plan="seed", workers: int | None = None
         y = sweep.run_sweep(scenario, plan, workers=workers)
         res = assess(y, emt.grid_impedance(scenario))
     cp = res.critical_pole
+    count = None if res.rhp_zeros is None else int(res.rhp_zeros)
     if cp is None:
-        return None, {"stable": bool(res.stable), "rhp_zeros": int(res.rhp_zeros),
-                      "critical_pole": None}
+        return None, {"stable": bool(res.stable), "rhp_zeros": count, "critical_pole": None}
     raw = {"real": float(cp.real), "imag": float(cp.imag),
            "freq_hz": float(cp.imag / (2 * math.pi)), "estimator": cp.estimator,
-           "stable": bool(res.stable), "rhp_zeros": int(res.rhp_zeros),
+           "stable": bool(res.stable), "rhp_zeros": count,
            "sweep_points": len(y), "sweep_failed": len(y.meta.get("failed", []))}
     return stationary_to_branch(cp.real, cp.imag, y.f1_hz, branch), raw
 

@@ -171,7 +171,7 @@ def study_point(index: int, scenario: str, overrides: Sequence[str], settings: d
         cp = a.critical_pole
         rec.update({
             "status": "ok", "stable": bool(a.stable), "resolved": bool(a.resolved),
-            "rhp_zeros": int(a.rhp_zeros),
+            "rhp_zeros": None if a.rhp_zeros is None else int(a.rhp_zeros),
             "sigma": None if cp is None else float(cp.real),
             "omega": None if cp is None else float(cp.imag),
             "freq_hz": None if cp is None else float(cp.imag / (2 * math.pi)),
