@@ -118,8 +118,11 @@ def test_points_are_exact_reused_and_history_complete():
 
 
 def test_max_points_is_honoured_and_never_claims_convergence():
+    # tolerances no sweep of 256 points can meet (the assessment resolves this case from the
+    # 251-point initial plan now, so the default tolerances could be met within the cap)
     with pytest.warns(UserWarning, match="not converged"):
-        y = adaptive_sweep(toy_rig(DEV), grid=GRID_UNSTABLE, workers=1, max_points=256)
+        y = adaptive_sweep(toy_rig(DEV), grid=GRID_UNSTABLE, workers=1, max_points=256,
+                           tol_sigma=1e-9, tol_omega=1e-9)
     ad = y.meta["adaptive"]
     assert len(y) <= 256
     assert not ad["converged"]
