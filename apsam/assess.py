@@ -463,7 +463,8 @@ def _assess(device, grid, form, estimator, noise_rel, complete_mirror) -> Assess
     model, model_why = run_model_route(prep, grid, noise)
     gnc_res, gnc_notes, gnc_disagrees = run_gnc(prep, path.count, path.wind.converged)
     cp_local = local_critical_pole(prep, grid, form, estimator, path.crossings, noise)
-    decision = decide(prep, form, path, model, cp_local, gnc_disagrees, noise)
+    decision = decide(prep, form, path, model, cp_local, gnc_disagrees, noise,
+                      estimator_requested=estimator is not None)
     notes = [*prep.notes, *path.notes, *decision.notes, *gnc_notes]
     if model is None:
         notes.append(model_why)

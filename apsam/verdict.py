@@ -114,8 +114,10 @@ def _model_pole(prep, model, zero) -> CriticalPole:
                         (float(zero.uncertainty[0]), float(zero.uncertainty[1])))
 
 
-def choose_critical_pole(prep, cp_local, model, notes) -> CriticalPole | None:
-    """Rule 5 of the module docstring."""
+def choose_critical_pole(prep, cp_local, model, notes, *, requested: bool = False
+                         ) -> CriticalPole | None:
+    """Rule 5 of the module docstring. With ``requested`` (the user named the estimator) the
+    local estimate is kept whenever there is one."""
     crit = None if model is None else model.critical
     if crit is None or not np.isfinite(crit.uncertainty[0]):
         return cp_local
@@ -123,6 +125,8 @@ def choose_critical_pole(prep, cp_local, model, notes) -> CriticalPole | None:
         notes.append("the local critical-pole estimate found no valid root; the critical pole "
                      "is the global model's rightmost zero in the data band")
         return _model_pole(prep, model, crit)
+    if requested:
+        return cp_local
     u_local = cp_local.uncertainty[0] if cp_local.uncertainty is not None else 0.0
     u_both = np.hypot(u_local, crit.uncertainty[0])
     if crit.zero.real > cp_local.real + ev.SIGNIFICANCE * u_both:
@@ -140,12 +144,13 @@ def choose_critical_pole(prep, cp_local, model, notes) -> CriticalPole | None:
 
 
 def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
-           noise_rel: float) -> Decision:
+           noise_rel: float, *, estimator_requested: bool = False) -> Decision:
     """Reconcile the path, the model and the critical pole (module docstring).
 
     ``prep`` and ``path`` are :class:`apsam.assess.Prepared` and
     :class:`apsam.assess.PathReading`; ``model`` a :class:`apsam.model_route.ModelRoute` or
-    None; ``cp_local`` the local critical-pole estimate or None.
+    None; ``cp_local`` the local critical-pole estimate or None; ``estimator_requested``
+    whether the user chose its estimator (then it is reported whenever it gives a pole).
     """
     notes: list[str] = list(path.hard)
     unresolved: list[UnresolvedInterval] = []
@@ -214,7 +219,7 @@ def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
             notes.append(f"a zero of D at {z.zero.real:.3g} {z.zero.imag:+.5g}j "
                          f"({z.freq_hz:.2f} Hz) is within {ev.SIGNIFICANCE:g} uncertainties "
                          "of the axis: the margin is not significant")
-    cp = choose_critical_pole(prep, cp_local, model, notes)
+    cp = choose_critical_pole(prep, cp_local, model, notes, requested=estimator_requested)
     resolved = _check_pole(cp, count, resolved, notes)
     if resolved and cp is None:
         notes.append("no critical pole: neither the local fits nor the global model locate a "

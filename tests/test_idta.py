@@ -99,7 +99,7 @@ def test_degree_from_the_ends_is_consistent():
         assert w.converged and w.degree == k and w.rhp_zeros == 0
 
 
-def test_rhp_pole_gives_negative_count_and_a_warning():
+def test_rhp_pole_gives_no_count_and_a_violated_assumption():
     # a device whose D = (s + 30 - j w 20)/(s - 3 - j w 20) * 1: one RHP pole, no RHP zero.
     # With Z = diag(z1, z2) and Y = diag((d1 - 1)/z1, 0) the assessed D is exactly d1.
     f1 = 50.0
@@ -112,7 +112,9 @@ def test_rhp_pole_gives_negative_count_and_a_warning():
     y = np.zeros((f.size, 2, 2), dtype=complex)
     y[:, 0, 0] = (d1 - 1) / z1
     a = assess(FrequencyResponse(f, y, f1), grid, complete_mirror=False)
-    assert a.rhp_zeros == -1
+    # the winding is one turn counter-clockwise: never reported as a count of -1
+    assert a.extra["winding_rhp_zeros"] is None and a.rhp_zeros is None
+    assert a.to_json()["rhp_zeros"] is None
     assert not a.resolved and not a.stable
     assert any("RHP poles" in w for w in a.warnings)
 
