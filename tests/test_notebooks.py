@@ -98,8 +98,20 @@ def execute(path: Path, kernel_path: Path, monkeypatch, static: bool):
     nb.cells.append(nbformat.v4.new_code_cell(
         "import time as _t\nprint('KERNEL_CPU_S', _t.process_time())"))
     t0 = time.perf_counter()
-    nbclient.NotebookClient(nb, timeout=900, kernel_name=KERNEL,
-                            resources={"metadata": {"path": str(NB_DIR)}}).execute()
+    # no cell takes a minute (the slowest, a sweep, ~20 s under load); a kernel that stops
+    # answering (seen once on a machine at load 10: both sides idle, a reply lost) is
+    # retried once with a fresh kernel instead of holding the suite for the whole timeout
+    for attempt in (1, 2):
+        try:
+            nbclient.NotebookClient(nb, timeout=180, kernel_name=KERNEL,
+                                    resources={"metadata": {"path": str(NB_DIR)}}).execute()
+            break
+        except nbclient.exceptions.CellTimeoutError:
+            if attempt == 2:
+                raise
+            nb = nbformat.read(path, as_version=4)
+            nb.cells.append(nbformat.v4.new_code_cell(
+                "import time as _t\nprint('KERNEL_CPU_S', _t.process_time())"))
     wall = time.perf_counter() - t0
     cpu = float(nb.cells[-1].outputs[0]["text"].split()[-1])
     return nb, wall, cpu
