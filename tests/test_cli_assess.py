@@ -209,6 +209,9 @@ def test_scenario_grid_through_emt(monkeypatch, capsys):
     fake.load_scenario = load_scenario
     fake.grid_impedance = lambda scenario: SeriesRLC(0.05, 2e-3)
     monkeypatch.setitem(sys.modules, "emt", fake)
+    # the stand-in is the whole emt: its ratings module (loaded by an earlier test, or not)
+    # is not there either
+    monkeypatch.setitem(sys.modules, "emt.ratings", None)
     a = run_json(["assess", "example", "--scenario", "paper-sim", "--set", "grid.l=1"], capsys)
     assert calls == [("paper-sim", ["grid.l=1"])]
     b = run_json(["assess", "example"], capsys)
