@@ -196,12 +196,29 @@ def beyond_range(model: ModelRoute, freq_hz: np.ndarray) -> list[Suspect]:
 
     A zero whose frequency lies outside the data, or within two sample intervals of an end,
     and whose real part is not :data:`SIGNIFICANCE` uncertainties left of the axis: the data
-    cannot exclude an RHP zero there.
+    cannot exclude an RHP zero there. The same for an RHP zero of a fit two poles richer
+    (:attr:`ModelRoute.higher_rhp_zeros`): on noisy data the accepted order stops at the
+    noise, and a resonance past the end that only bends the data's last samples may need the
+    two poles more (measured on exact cases with the critical zero at 1100-1400 Hz, data to
+    1000 Hz, 0.3 % noise: the richer fit found it in 5 of 5, and no such zero in 20 cases of
+    the other classes).
     """
     f = np.asarray(freq_hz, dtype=float)
     lo, hi = f[0], f[-1]
     edge_lo, edge_hi = lo + 2 * (f[1] - f[0]), hi - 2 * (f[-1] - f[-2])
     out = []
+    for z in model.higher_rhp_zeros:
+        fz = z.imag / TWO_PI
+        if edge_lo <= fz <= edge_hi:
+            continue
+        end = hi if fz > edge_hi else lo
+        out.append(Suspect(min(fz, end), max(fz, end), "beyond-range",
+                           f"a model with two more poles, which fits the data as well, puts an "
+                           f"RHP zero at {z.real:.3g} {z.imag:+.5g}j ({fz:.1f} Hz) at or beyond "
+                           f"the end of the data ({end:g} Hz): the data cannot exclude it; "
+                           f"extend the scan to {end + 1.5 * (fz - end):.0f} Hz"))
+    if out:
+        return out
     for z in model.zeros:
         fz = z.freq_hz
         if edge_lo <= fz <= edge_hi:

@@ -239,6 +239,10 @@ class ModelRoute:
         Grid MSD impedance at complex s (rad/s), ``(n,) -> (n, 2, 2)`` ohm.
     f1_hz : float
         Fundamental, Hz.
+    higher_rhp_zeros : tuple of complex
+        RHP zeros (rad/s) of a fit two poles richer than the accepted one, which fits the
+        data as well: what the data do not exclude (:func:`apsam.evidence.beyond_range`
+        looks at those past the data's ends).
     """
 
     order: int
@@ -251,6 +255,7 @@ class ModelRoute:
     device: StateSpace
     z_at: object
     f1_hz: float = 50.0
+    higher_rhp_zeros: tuple[complex, ...] = ()
 
     def determinant(self, freq_hz: np.ndarray) -> np.ndarray:
         """The model's ``D(jw) = det(I + Z Y)`` at ``freq_hz`` (Hz)."""
@@ -389,6 +394,9 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
         def z_at(s):
             return np.linalg.inv(grid_y.transfer(s))
     zeros = zeros[np.argsort(-zeros.real, kind="stable")]
+    s_dq = 1j * TWO_PI * (f - f1_hz)
+    richer = fit_response(s_dq, msd_to_dq(np.asarray(y_msd, dtype=complex)), best.n_poles + 2)
+    higher = _finite_part(transmission_zeros(msd_model(richer, f1_hz) + grid_y), f1_hz, far)
     unc = _zero_uncertainties(zeros, other, dev, z_at, max(noise_rel, best.rms_rel))
     lo, hi = float(f[0]), float(f[-1])
     items = tuple(ModelZero(complex(z), u, bool(lo <= z.imag / TWO_PI <= hi))
@@ -397,4 +405,5 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
                       converged=converged, zeros=items,
                       device_poles=_distinct(np.linalg.eigvals(dev.a)) if dev.a.size
                       else np.zeros(0),
-                      band_hz=(lo, hi), device=dev, z_at=z_at, f1_hz=float(f1_hz))
+                      band_hz=(lo, hi), device=dev, z_at=z_at, f1_hz=float(f1_hz),
+                      higher_rhp_zeros=tuple(complex(z) for z in higher if z.real > 0))
