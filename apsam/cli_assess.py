@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_common import jsonable
 from .cli_scan_input import add_scan_input_arguments, read_scan
 from .errors import InputError
 from .grid import MeasuredGrid, SeriesRLC
@@ -227,21 +228,6 @@ def _check_plot_targets(args) -> None:
 
 
 # -- output ------------------------------------------------------------------------------
-def _jsonable(value):
-    """Replace non-finite floats by None so the output is strict JSON."""
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float | np.floating):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
 def result_json(assessment, *, data: str, grid: str, f1_hz: float,
                 extra_warnings: list[str]) -> dict:
     """The ``--json`` object: the assessment's keys plus where data and grid came from."""
@@ -250,7 +236,7 @@ def result_json(assessment, *, data: str, grid: str, f1_hz: float,
     out.setdefault("data", data)
     out.setdefault("grid", grid)
     out.setdefault("f1_hz", float(f1_hz))
-    return _jsonable(out)
+    return jsonable(out)
 
 
 def summary_lines(assessment, *, data: str, grid: str, device, extra_warnings) -> list[str]:

@@ -9,6 +9,10 @@ arguments; the option names are the contract and live only here.
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from .errors import InputError
 
 __all__ = ["add_executor", "add_scenario", "add_workers", "check_executor", "check_workers"]
@@ -62,3 +66,19 @@ def check_executor(args) -> None:
         raise InputError("--executor dask needs --scheduler ADDRESS")
     if args.scheduler and args.executor != "dask":
         raise InputError("--scheduler needs --executor dask")
+
+
+def jsonable(value):
+    """``value`` with numpy scalars made plain and non-finite floats made None, so that
+    ``json.dumps(..., allow_nan=False)`` gives strict JSON (the ``--json`` outputs)."""
+    if isinstance(value, dict):
+        return {k: jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value

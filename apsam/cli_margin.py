@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_common import jsonable
 from .errors import InputError
 from .grid import SeriesRLC
 
@@ -257,20 +258,6 @@ def _white_box(helper, lo, hi, f1_hz, notes):
 
 
 # -- output ------------------------------------------------------------------------------
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float | np.floating):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
 def _differences(res) -> list[dict]:
     """One-scan minus white-box boundary, pairing each one-scan boundary with the nearest."""
     wb = res.white_box
@@ -397,7 +384,7 @@ def run(args) -> int:
                     "timing": timing, "figures": [str(w) for w in written]})
         if res.white_box is not None:
             out["white_box"]["difference"] = _differences(res)
-        print(json.dumps(_jsonable(out), allow_nan=False))
+        print(json.dumps(jsonable(out), allow_nan=False))
     else:
         lines = summary_lines(res, data=data_text, grid=grid_text, timing=timing)
         if written:
