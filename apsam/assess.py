@@ -479,8 +479,9 @@ def _assess(device, grid, form, estimator, noise_rel, complete_mirror) -> Assess
              "noise_declared": noise_rel is not None,
              "axis_poles_hz": list(prep.poles),
              "winding_rhp_zeros": path.count,
-             "model": None if model is None else {**model.to_json(),
-                                                  "agrees": decision.model_agrees}}
+             "model": None if model is None else {
+                 **model.to_json(), "agrees": decision.model_agrees,
+                 "rhp_zeros_with_local": decision.model_count}}
     return Assessment(stable=bool(decision.count == 0 and decision.resolved),
                       rhp_zeros=decision.count, resolved=decision.resolved,
                       warnings=notes, crossings=path.crossings, stable_region=path.region,

@@ -265,8 +265,11 @@ def summary_lines(assessment, *, data: str, grid: str, device, extra_warnings) -
         mc = model.get("critical_pole")
         agree = {True: "agrees with", False: "DISAGREES with", None: "cannot be compared "
                  "with"}[model.get("agrees")]
+        with_local = model.get("rhp_zeros_with_local")
+        local_txt = "" if with_local in (None, model["rhp_zeros"]) else \
+            f" ({with_local} with the local estimate's side of a zero it places poorly)"
         lines.append(f"model route: order {model['order']}, fit residual "
-                     f"{model['fit_residual']:.2g}, {model['rhp_zeros']} RHP zero(s); "
+                     f"{model['fit_residual']:.2g}, {model['rhp_zeros']} RHP zero(s){local_txt}; "
                      f"{agree} the winding" + (f"; rightmost zero in band {mc['real']:.4g} "
                                                f"{mc['imag']:+.6g}j" if mc else ""))
     if not a.resolved:

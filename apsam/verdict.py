@@ -9,7 +9,9 @@ Rules (each a warning in words when it bites):
    :data:`apsam.evidence.SIGNIFICANCE` uncertainties from the axis.
 2. The count must equal the model's, from the eigenvalues of its realisation
    (:mod:`apsam.model_route`); a failed model or a disagreement leaves the verdict unresolved,
-   naming both counts and the model's zeros that differ.
+   naming both counts and the model's zeros that differ. A zero the model places within three
+   of its uncertainties of the axis, where the local estimate places the same zero more surely,
+   counts on the local estimate's side (:func:`_model_count`).
 3. No zero near the axis within three uncertainties: not the critical pole, not a zero of the
    model that shapes the path between samples.
 4. A zero of the model at or beyond the data's ends that is not clearly stable leaves the
@@ -53,6 +55,7 @@ class Decision:
     unresolved: list[UnresolvedInterval]
     critical_pole: CriticalPole | None
     model_agrees: bool | None
+    model_count: int | None = None
 
 
 def _suspects(prep, path, model) -> list[ev.Suspect]:
@@ -93,14 +96,38 @@ def _near_axis_zeros(prep, model, cp_local) -> list:
         reach = 2.0 * TWO_PI * ev.local_spacing(prep.f, z.freq_hz)
         if abs(z.zero.real) >= reach or abs(z.zero.real) > ev.SIGNIFICANCE * z.uncertainty[0]:
             continue
-        if cp_local is not None and cp_local.uncertainty is not None:
-            u = np.hypot(cp_local.uncertainty[0], z.uncertainty[0])
-            mirror = cp_local.mirror(prep.f1)
-            if min(abs(cp_local.zero - z.zero), abs(mirror - z.zero)) <= ev.SIGNIFICANCE * u \
-                    and cp_local.uncertainty[0] < z.uncertainty[0]:
-                continue
-        out.append(z)
+        if not _same_zero(prep, cp_local, z):
+            out.append(z)
     return out
+
+
+def _same_zero(prep, cp_local, z) -> bool:
+    """Whether the local critical-pole estimate and a model zero are the same zero (or its
+    MSD mirror) within three combined uncertainties, the local one the surer."""
+    if cp_local is None or cp_local.uncertainty is None:
+        return False
+    u = np.hypot(cp_local.uncertainty[0], z.uncertainty[0])
+    dist = min(abs(cp_local.zero - z.zero), abs(cp_local.mirror(prep.f1) - z.zero))
+    return bool(dist <= ev.SIGNIFICANCE * u and cp_local.uncertainty[0] < z.uncertainty[0])
+
+
+def _model_count(prep, model, cp_local):
+    """The model's RHP-zero count, the side of a zero it places poorly taken from the local
+    estimate of the same zero (:func:`_same_zero`); and the zeros so settled. A global fit can
+    place one zero badly while it fits every sample to the noise (a DFIG sweep: the critical
+    zero anywhere from -1.9 to +1.2 1/s across orders at the same residual); its uncertainty
+    then says so, and the local fit over the samples around it is the better witness."""
+    if model is None:
+        return None, []
+    count, settled = 0, []
+    for z in model.zeros:
+        if _same_zero(prep, cp_local, z) and abs(z.zero.real) <= ev.SIGNIFICANCE * \
+                z.uncertainty[0]:
+            settled.append(z)
+            count += int(cp_local.real > 0)
+        else:
+            count += int(z.zero.real > 0)
+    return count, settled
 
 
 def _model_pole(prep, model, zero) -> CriticalPole:
@@ -195,8 +222,13 @@ def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
                      "closure): extend the frequency range")
         if model is None or not model.converged:
             resolved = False
-    model_count = None if model is None else model.rhp_zeros
+    model_count, settled_by_local = _model_count(prep, model, cp_local)
     agrees = None if (model_count is None or count is None) else bool(model_count == count)
+    if settled_by_local and agrees:
+        notes.append("the global model places " + ", ".join(
+            f"{z.zero.real:.3g} {z.zero.imag:+.5g}j (+-{z.uncertainty[0]:.2g} 1/s)"
+            for z in settled_by_local[:2]) + " poorly; the local estimate of the same zero "
+            "settles its side of the axis")
     if model is None:
         resolved = False
     elif agrees is False:
@@ -224,7 +256,8 @@ def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
     if resolved and cp is None:
         notes.append("no critical pole: neither the local fits nor the global model locate a "
                      "zero of D in the data band")
-    return Decision(count, bool(resolved and count is not None), notes, unresolved, cp, agrees)
+    return Decision(count, bool(resolved and count is not None), notes, unresolved, cp, agrees,
+                    model_count)
 
 
 def _check_pole(cp, count, resolved: bool, notes: list[str]) -> bool:
