@@ -410,8 +410,28 @@ def save_all(assessment: Assessment, device: FrequencyResponse | None, outdir,
         "gnc": None if assessment.gnc is None else lambda: plot_gnc(assessment.gnc),
         "bode": None if device is None else lambda: plot_bode(device),
     }
-    names = [n for n in FIGURE_NAMES if makers[n] is not None]
-    targets = figure_paths(outdir, formats, names)
+    return write_figures({n: makers[n] for n in FIGURE_NAMES if makers[n] is not None},
+                         outdir, formats, overwrite=overwrite)
+
+
+def write_figures(makers: dict, outdir, formats: Sequence[str] = FORMATS, *,
+                  overwrite: bool = False) -> list[Path]:
+    """Draw and write figures: ``makers`` maps a file stem to a function returning a Figure.
+
+    Nothing is written when a format is unknown, or (without ``overwrite``) when any target
+    file exists; ``outdir`` is created if needed.
+
+    Raises
+    ------
+    InputError
+        For an unknown format, an existing file or a directory that cannot be created.
+    """
+    formats = tuple(formats)
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise InputError(f"unknown figure format {fmt!r} (use png or svg)")
+    outdir = Path(outdir)
+    targets = figure_paths(outdir, formats, list(makers))
     if not overwrite:
         existing = [p for p in targets if p.exists()]
         if existing:
@@ -422,8 +442,8 @@ def save_all(assessment: Assessment, device: FrequencyResponse | None, outdir,
     except OSError as exc:
         raise InputError(f"{outdir}: cannot create directory ({exc.strerror or exc})") from None
     written = []
-    for name in names:
-        fig = makers[name]()
+    for name, make in makers.items():
+        fig = make()
         for fmt in formats:
             path = outdir / f"{name}.{fmt}"
             fig.savefig(path, format=fmt, dpi=150)
@@ -441,4 +461,5 @@ __all__ = [
     "plot_idta",
     "plot_trajectory",
     "save_all",
+    "write_figures",
 ]

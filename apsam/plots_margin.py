@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .errors import InputError
+from .plots import write_figures
 
 FORMATS = ("png", "svg")
 #: Names of the files written by :func:`save_margin_figures` (without extension).
@@ -173,29 +173,9 @@ def save_margin_figures(result, outdir, formats: Sequence[str] = FORMATS, *,
         For an unknown format, an existing file (without ``overwrite``) or a directory that
         cannot be created.
     """
-    for fmt in formats:
-        if fmt not in FORMATS:
-            raise InputError(f"unknown figure format {fmt!r} (use png or svg)")
-    outdir = Path(outdir)
-    targets = figure_paths(outdir, formats)
-    if not overwrite:
-        existing = [t for t in targets if t.exists()]
-        if existing:
-            raise InputError(f"{existing[0]}: file exists (refusing to overwrite it; use "
-                             "--force)")
-    try:
-        outdir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"{outdir}: cannot create directory ({exc.strerror or exc})") from None
-    written = []
-    for name, make in (("margin_locus", plot_locus),
-                       ("margin_trajectories", plot_trajectory_family)):
-        fig = make(result)
-        for fmt in formats:
-            path = outdir / f"{name}.{fmt}"
-            fig.savefig(path, format=fmt, dpi=150)
-            written.append(path)
-    return written
+    return write_figures({"margin_locus": lambda: plot_locus(result),
+                          "margin_trajectories": lambda: plot_trajectory_family(result)},
+                         outdir, formats, overwrite=overwrite)
 
 
 __all__ = ["FIGURE_NAMES", "figure_paths", "plot_locus", "plot_trajectory_family",
