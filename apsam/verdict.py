@@ -101,14 +101,19 @@ def _near_axis_zeros(prep, model, cp_local) -> list:
     return out
 
 
+def _local_distance(prep, cp_local, z) -> float:
+    """Distance (rad/s) from a model zero to the local estimate or its MSD mirror."""
+    return min(abs(cp_local.zero - z.zero), abs(cp_local.mirror(prep.f1) - z.zero))
+
+
 def _same_zero(prep, cp_local, z) -> bool:
     """Whether the local critical-pole estimate and a model zero are the same zero (or its
     MSD mirror) within three combined uncertainties, the local one the surer."""
     if cp_local is None or cp_local.uncertainty is None:
         return False
     u = np.hypot(cp_local.uncertainty[0], z.uncertainty[0])
-    dist = min(abs(cp_local.zero - z.zero), abs(cp_local.mirror(prep.f1) - z.zero))
-    return bool(dist <= ev.SIGNIFICANCE * u and cp_local.uncertainty[0] < z.uncertainty[0])
+    return bool(_local_distance(prep, cp_local, z) <= ev.SIGNIFICANCE * u
+                and cp_local.uncertainty[0] < z.uncertainty[0])
 
 
 def _model_count(prep, model, cp_local):
@@ -161,8 +166,8 @@ def choose_critical_pole(prep, cp_local, model, notes, *, requested: bool = Fals
                      f"rightmost zero: the global model has {crit.zero.real:.4g} "
                      f"{crit.zero.imag:+.5g}j, reported as the critical pole")
         return _model_pole(prep, model, crit)
-    same = min(abs(cp_local.zero - crit.zero), abs(cp_local.mirror(prep.f1) - crit.zero)) \
-        <= ev.SIGNIFICANCE * np.hypot(u_both, np.hypot(*(cp_local.uncertainty or (0, 0))))
+    same = _local_distance(prep, cp_local, crit) <= ev.SIGNIFICANCE * np.hypot(
+        u_both, np.hypot(*(cp_local.uncertainty or (0, 0))))
     if same and cp_local.uncertainty is not None and crit.uncertainty[0] < u_local:
         # the same zero, placed more surely by the whole model (a local window's model-order
         # term can be large where the device is decoupled or the window poorly conditioned)
