@@ -15,7 +15,7 @@ import numpy as np
 from apsam.errors import InputError
 
 
-def _input_errors() -> tuple[type, ...]:
+def input_errors() -> tuple[type, ...]:
     """The model's input-error types (apsam's and, where it exists, emt's own)."""
     kinds: list[type] = [InputError]
     try:
@@ -63,7 +63,7 @@ def with_overrides(scenario, overrides, what: str):
     """``scenario.with_overrides(overrides)``; the model's input errors as one apsam line."""
     try:
         return scenario.with_overrides(list(overrides))
-    except _input_errors() as exc:
+    except input_errors() as exc:
         raise InputError(f"{what}: {exc}") from None
 
 
