@@ -36,8 +36,10 @@ At the optimum, ``J`` = d(whitened residuals)/du by central differences. Singula
 ``J`` below ``max(RANK_RTOL s_max, RANK_ATOL)`` count as zero (``RANK_ATOL = 1``: a move over
 the whole range along that direction changes the misfit by less than one declared standard
 deviation), and with fewer residuals than parameters the missing directions are zero too.
-A parameter is **not identified** when more than ``NULL_SHARE`` of its unit vector (squared
-norm of its row of the null-space basis) lies in those directions. The covariance in ``u`` is
+A parameter is **not identified** when more than ``NULL_SHARE`` (1 %) of its unit vector
+(squared norm of its row of the null-space basis) lies in those directions: it can move, the
+others moving with it, without changing the misfit (a parameter is locally identifiable when
+its unit vector is orthogonal to the null space). The covariance in ``u`` is
 ``s2 (J^T J)^+`` on the identified subspace, with ``s2 = chi2/dof`` when there are more
 residuals than parameters (basis ``"residual"``, scipy's ``absolute_sigma=False``), else 1
 (basis ``"declared"``: the targets' declared uncertainties). Confidence intervals are 95 %
@@ -66,7 +68,7 @@ __all__ = ["NOISE_FLOOR", "PENALTY", "CalibrationResult", "FreeParameter", "Mode
 RANK_RTOL = 1e-3
 RANK_ATOL = 1.0
 #: Share of a parameter's unit vector in the null space above which it is not identified.
-NULL_SHARE = 0.5
+NULL_SHARE = 0.01
 #: Correlations above this magnitude are listed as pairs.
 CORR_LIST = 0.95
 #: Step of the central differences of the identifiability Jacobian, in u.
