@@ -1,0 +1,168 @@
+"""Structural options the seed may hide, probed outside the DFIG model (issue 10 item 2).
+
+Today's structure cannot reach the seed's reference modes with plausible parameters
+(``bench_calibrate.py seed-fit``). This script estimates what the usual structural options of
+commercial DFIG controls would do, without touching the model's files: it takes the closed
+loop's state matrix ``A`` from the public API (``emt.closed_loop_eigen(sc).a``) and splits
+out the RSC current controller exactly, from derivatives of ``A`` with respect to the gains
+(the operating point does not depend on them: they multiply errors that are zero there):
+
+* ``d A / d Kri``, rows ``x_rsc_d``, ``x_rsc_q`` -> ``-C_r``, the measured rotor current in
+  the PLL frame (2 x n);
+* ``d A / d Krp_d`` = ``-b_d c_d^T`` -> ``B_v``, how the RSC voltage command drives the
+  states (n x 2); ``d A / d Krd`` -> the decoupling coefficient ``kappa``;
+* ``d A / d Kpi`` row ``x_pll`` -> ``c_pll``, the PLL's input (terminal q voltage).
+
+With those, ``A = A_rest + B_v M C_r + E_x (-Kri) C_r`` (``M = [[-Krp_d, kappa], [-kappa,
+-Krp_q]]``), and the options become augmented state matrices:
+
+* ``delay TAU``: the RSC voltage command delayed by TAU (2nd-order Pade, PLL frame; a 1.5-
+  sample delay at 2.5-5 kHz is 0.3-0.6 ms);
+* ``ifilter TAU``: a first-order low-pass on the measured rotor current (both PI paths and
+  the decoupling);
+* ``pllfilter TAU``: a first-order low-pass on the PLL's input.
+
+The split is checked: rebuilding ``A`` at another Krp from the parts must equal the model's
+``A`` there (printed as ``check``). Run::
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/calibrate_structure.py
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+import emt
+
+SEED_ROWS = {0.15: complex(-0.167, 348.818), 0.1: complex(0.261, 345.987)}
+BAND = 2 * math.pi * 5
+
+
+def state_matrix(sc, overrides=()):
+    res = emt.closed_loop_eigen(sc.with_overrides(list(overrides)) if overrides else sc)
+    return np.asarray(res.a), tuple(res.states), float(res.f1_hz)
+
+
+def split(sc):
+    """The RSC current loop and PLL input split out of ``A`` (module docstring)."""
+    p = sc.params
+    a, names, f1 = state_matrix(sc)
+    ix = {n: i for i, n in enumerate(names)}
+    da_ki = state_matrix(sc, [f"rsc.ki={p.rsc.ki + 1.0!r}"])[0] - a
+    c_r = -np.vstack([da_ki[ix["x_rsc_d"]], da_ki[ix["x_rsc_q"]]])
+    b_v = np.empty((a.shape[0], 2))
+    for k, fld in enumerate(("kp_d", "kp_q")):
+        h = 0.01
+        da = (state_matrix(sc, [f"rsc.{fld}={getattr(p.rsc, fld) + h!r}"])[0] - a) / h
+        c = c_r[k]
+        b_v[:, k] = -(da @ c) / (c @ c)
+    h = 0.01
+    da_kd = (state_matrix(sc, [f"rsc.kd={p.rsc.kd + h!r}"])[0] - a) / h
+    basis = np.outer(b_v[:, 0], c_r[1]) - np.outer(b_v[:, 1], c_r[0])
+    kappa = p.rsc.kd * float(np.sum(da_kd * basis) / np.sum(basis * basis))
+    da_pi = state_matrix(sc, [f"pll.ki={p.pll.ki + 1.0!r}"])[0] - a
+    c_pll = da_pi[ix["x_pll"]]
+    e_x = np.zeros((a.shape[0], 2))
+    e_x[ix["x_rsc_d"], 0] = e_x[ix["x_rsc_q"], 1] = 1.0
+    m = np.array([[-p.rsc.kp_d, kappa], [-kappa, -p.rsc.kp_q]])
+    a_rest = a - b_v @ m @ c_r + e_x @ (p.rsc.ki * c_r)
+    return {"a": a, "a_rest": a_rest, "b_v": b_v, "c_r": c_r, "kappa": kappa, "e_x": e_x,
+            "c_pll": c_pll, "ix": ix, "f1": f1, "ki": p.rsc.ki, "pll": (p.pll.kp, p.pll.ki)}
+
+
+def _m(parts, krp):
+    k = parts["kappa"]
+    return np.array([[-krp, k], [-k, -krp]])
+
+
+def rebuilt(parts, krp):
+    """``A`` at RSC gain ``krp`` (both axes) from the parts (no option)."""
+    return parts["a_rest"] + parts["b_v"] @ _m(parts, krp) @ parts["c_r"] \
+        - parts["e_x"] @ (parts["ki"] * parts["c_r"])
+
+
+def pade2(tau):
+    """2nd-order Pade of exp(-s tau): (A, B, C, D) of one channel."""
+    a = np.array([[0.0, 1.0], [-12 / tau ** 2, -6 / tau]])
+    b = np.array([[0.0], [1.0]])
+    c = np.array([[0.0, -12 / tau]])
+    return a, b, c, np.array([[1.0]])
+
+
+def with_option(parts, krp, option, tau):
+    """The augmented closed-loop matrix with one structural option."""
+    n = parts["a"].shape[0]
+    b_v, c_r, e_x, ki = parts["b_v"], parts["c_r"], parts["e_x"], parts["ki"]
+    m = _m(parts, krp)
+    if option == "none" or tau == 0:
+        return rebuilt(parts, krp)
+    if option == "delay":
+        ap, bp, cp, dp = pade2(tau)
+        apb, bpb = np.kron(np.eye(2), ap), np.kron(np.eye(2), bp)
+        cpb, dpb = np.kron(np.eye(2), cp), np.kron(np.eye(2), dp)
+        # command v = M C_r x + x_r (the integrators enter b_v through the same channel)
+        ixd, ixq = parts["ix"]["x_rsc_d"], parts["ix"]["x_rsc_q"]
+        sel = np.zeros((2, n))
+        sel[0, ixd] = sel[1, ixq] = 1.0
+        cmd = m @ c_r + sel
+        a0 = rebuilt(parts, krp) - b_v @ cmd
+        top = np.hstack([a0 + b_v @ dpb @ cmd, b_v @ cpb])
+        bottom = np.hstack([bpb @ cmd, apb])
+        return np.vstack([top, bottom])
+    if option == "ifilter":
+        a0 = rebuilt(parts, krp) - b_v @ m @ c_r + e_x @ (ki * c_r)
+        top = np.hstack([a0, b_v @ m - e_x * ki])
+        bottom = np.hstack([c_r / tau, -np.eye(2) / tau])
+        return np.vstack([top, bottom])
+    if option == "pllfilter":
+        # c_pll = d v_q / dx (A is linear in Kpi): rows x_pll = Kpi c_pll, delta = Kpp c_pll
+        ix, g = parts["ix"], parts["c_pll"]
+        kpp, kpi = parts["pll"]
+        a0 = rebuilt(parts, krp).copy()
+        a0[ix["x_pll"]] -= kpi * g
+        a0[ix["delta_pll"]] -= kpp * g
+        col = np.zeros((n, 1))
+        col[ix["x_pll"], 0] = kpi
+        col[ix["delta_pll"], 0] = kpp
+        top = np.hstack([a0, col])
+        bottom = np.hstack([g[None, :] / tau, [[-1.0 / tau]]])
+        return np.vstack([top, bottom])
+    raise ValueError(option)
+
+
+def critical(a, f1, target):
+    lam = np.linalg.eigvals(a)
+    lam = lam[lam.imag > 1e-6]
+    w1 = 2 * math.pi * f1
+    img = np.concatenate([lam.real + 1j * (w1 + lam.imag), lam.real + 1j * abs(w1 - lam.imag)])
+    band = img[np.abs(img.imag - target.imag) <= BAND]
+    return complex(band[np.argmin(np.abs(band - target))]) if band.size else complex(np.nan)
+
+
+def probe(sc, option, taus):
+    parts = split(sc)
+    check = np.max(np.abs(rebuilt(parts, 0.1) - state_matrix(sc, ["rsc.kp=0.1"])[0]))
+    print(f"{option}: check max|A_rebuilt(0.1) - A(0.1)| / max|A| = "
+          f"{check / np.max(np.abs(parts['a'])):.2e}")
+    for tau in taus:
+        poles = {k: critical(with_option(parts, k, option, tau), parts["f1"], t)
+                 for k, t in SEED_ROWS.items()}
+        a, b = poles[0.15], poles[0.1]
+        print(f"  tau {tau * 1e3:7.3f} ms: Krp 0.15 {a.real:+8.3f}{a.imag:+9.3f}j   Krp 0.1 "
+              f"{b.real:+8.3f}{b.imag:+9.3f}j   d sigma {b.real - a.real:+7.3f}  d omega "
+              f"{b.imag - a.imag:+7.3f}")
+
+
+def main(argv):
+    sc = emt.load_scenario(argv[1] if len(argv) > 1 else "paper-sim")
+    print("seed: d sigma +0.428 1/s, d omega -2.831 rad/s (Krp 0.15 -> 0.1)")
+    probe(sc, "delay", [0.0, 3e-4, 6e-4, 1e-3, 2e-3, 5e-3])
+    probe(sc, "ifilter", [1e-4, 3e-4, 1e-3, 3e-3, 1e-2])
+    probe(sc, "pllfilter", [1e-3, 3e-3, 1e-2, 3e-2])
+
+
+if __name__ == "__main__":
+    main(sys.argv)
