@@ -6,7 +6,7 @@ Tolerances and why:
 * operating point: the scaled residual is held to 1e-10 by the solver; the setpoints are
   met to 1e-9 (Newton polishes to ~1e-14);
 * the grid-connected run from the operating point stays within 1e-7 of it (RK4 round-off
-  over 0.2 s with a stiff Pade mode, |lambda dt| = 1.05);
+  over 0.2 s with a stiff Pade mode, |lambda dt| = 1.09);
 * sweep rig vs ``terminal_state_space``: 1e-3 of ||Y|| (the issue's acceptance); measured
   ~4e-6 (the 1e-3 pu tones' nonlinearity and the settled transient);
 * ringdown vs eigenvalue: 0.05 1/s and 0.05 Hz (the issue asks 0.05 1/s and 0.1 Hz for the
@@ -125,7 +125,7 @@ def _fft_msd(params, op, fp, dt, settle=1.5, window=1.0, amp_pu=1e-3):
     return np.array(out)
 
 
-# the default step and one near dt_max (= converter.delay_s, |lambda dt| = 1.7 on the Pade pole)
+# the default step and one near dt_max (= converter.delay_s, |lambda dt| = 1.74 on the Pade pole)
 @pytest.mark.parametrize("dt", [5e-6, 8e-6])
 def test_sweep_rig_reproduces_the_exact_admittance(params, op, dt):
     fp = np.array([53.0, 7.0, 120.0, -230.0, 450.0])   # no pair of mirrors in one run

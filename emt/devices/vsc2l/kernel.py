@@ -5,9 +5,9 @@ the divergence check): ``status = [steps_done, state_index, t_stop]`` with
 ``state_index = -1`` when the run completed; the function returns the rows written.
 
 Step: the fastest eigenvalue is the reference delay's Pade pole ``-2/T`` (about
--2.1e5 1/s at T = 9.5 us); the next are the measurement filter (-5e3 1/s) and the current
+-2.2e5 1/s at T = 9.2 us); the next are the measurement filter (-5e3 1/s) and the current
 loop (about -1e3 1/s). RK4 is stable for ``|lambda dt| < 2.78``, so ``dt < 1.39 T``; the
-default 5 us gives 1.05, where the Pade mode (a heavily damped real mode that the tones
+default 5 us gives 1.09, where the Pade mode (a heavily damped real mode that the tones
 barely excite) is still integrated stably; everything the admittance depends on has
 ``|lambda dt| <= 0.03``. ``tests/test_vsc2l.py`` checks the sweep rig against the exact
 admittance at this step.

@@ -40,9 +40,9 @@ Model (currents out of the converter, towards the grid)
   Why a first-order Pade: one complex state, no algebraic loop (its feed-through acts on
   ``u``, a function of the states only), exact magnitude, and a phase error
   ``(w T)^3 / 12`` = 4e-6 rad at 550 Hz and T = 10 us, far below what the scan resolves.
-  Its real pole ``-2/T`` (-2.1e5 1/s at 9.5 us) is the fastest eigenvalue; RK4 is stable
+  Its real pole ``-2/T`` (-2.2e5 1/s at 9.2 us) is the fastest eigenvalue; RK4 is stable
   for ``|lambda dt| < 2.78``, so the step must stay below ``1.39 T`` (the default 5 us
-  gives 1.05). A cascade of lags or a higher-order Pade would put faster poles on the same
+  gives 1.09). A cascade of lags or a higher-order Pade would put faster poles on the same
   delay and force a smaller step.
 
 The Y/D phase shift of the transformer multiplies the converter-side space vectors by a

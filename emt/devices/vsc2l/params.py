@@ -147,8 +147,8 @@ class Current:
 class Converter:
     """The averaged converter's output: the reference delay before the ideal sources."""
 
-    delay_s: float = param(9.5e-6, "s", "effective reference delay (first-order Pade)",
-                           "assumption")
+    delay_s: float = param(9.2e-6, "s", "effective reference delay (first-order Pade), "
+                           "fitted to the scan", "fit: benchmarks/bench_vsc_pscad.py")
     delay_in_abc: float = param(1.0, "1", "1: the delay acts on the abc signals (PSCAD); "
                                 "0: on the dq references", _M + "Control", "nonneg")
 
