@@ -156,12 +156,89 @@ def probe(sc, option, taus):
               f"{b.imag - a.imag:+7.3f}")
 
 
+def _model_module():
+    import importlib
+
+    for name in ("emt.devices.dfig.model", "emt.model"):
+        try:
+            return importlib.import_module(name)
+        except ModuleNotFoundError:
+            continue
+    raise ImportError("the DFIG model module")
+
+
+def power_rows(sc, parts):
+    """Rows ``Y`` (2 x n) of the stator P and Q delivered, per unit of S_rated, linearised:
+    ``i_s`` from the fluxes, ``v_t = dpsi_s/dt + R_s i_s + j w1 psi_s`` from A's flux rows."""
+    model = _model_module()
+    mach = sc.params.machine
+    w1 = 2 * math.pi * mach.f_rated_hz
+    zb = mach.v_rated_v ** 2 / mach.s_rated_va
+    lb = zb / w1
+    ls, lr, lm = (mach.lls_pu + mach.lm_pu) * lb, (mach.llr_pu + mach.lm_pu) * lb, mach.lm_pu * lb
+    rs = mach.rs_pu * zb
+    sig = ls * lr - lm ** 2
+    ix, n, a = parts["ix"], parts["a"].shape[0], parts["a"]
+    x0 = np.asarray(emt.operating_point(sc).x0)
+    full = {nm: x0[i] for i, nm in enumerate(model.STATE_NAMES)}
+    e = {k: np.eye(n)[ix[k]] for k in ("psi_s_d", "psi_s_q", "psi_r_d", "psi_r_q")}
+    d_isd = (lr * e["psi_s_d"] - lm * e["psi_r_d"]) / sig
+    d_isq = (lr * e["psi_s_q"] - lm * e["psi_r_q"]) / sig
+    d_vtd = a[ix["psi_s_d"]] + rs * d_isd - w1 * e["psi_s_q"]
+    d_vtq = a[ix["psi_s_q"]] + rs * d_isq + w1 * e["psi_s_d"]
+    isd = (lr * full["psi_s_d"] - lm * full["psi_r_d"]) / sig
+    isq = (lr * full["psi_s_q"] - lm * full["psi_r_q"]) / sig
+    # steady state: v_t = R_s i_s + j w1 psi_s
+    vtd = rs * isd - w1 * full["psi_s_q"]
+    vtq = rs * isq + w1 * full["psi_s_d"]
+    # delivered (generator) = - motor-convention power
+    dp = -1.5 * (vtd * d_isd + isd * d_vtd + vtq * d_isq + isq * d_vtq)
+    dq = -1.5 * (vtq * d_isd + isd * d_vtq - vtd * d_isq - isq * d_vtd)
+    p0 = -1.5 * (vtd * isd + vtq * isq)
+    return np.vstack([dp, dq]) / mach.s_rated_va, p0, mach.v_rated_v, mach.s_rated_va
+
+
+def with_outer(sc, parts, krp, kp_o, ki_o):
+    """Outer P and Q PI loops (per unit, machine base) giving the rotor-current references:
+    the axis pairing and signs from the inner loop's static gain (negative feedback)."""
+    y, _, v_ll, s_b = power_rows(sc, parts)
+    i_b = 2 * s_b / (3 * math.sqrt(2.0 / 3.0) * v_ll)
+    a_in = rebuilt(parts, krp)
+    b_ref = parts["b_v"] * krp + parts["e_x"] * parts["ki"]
+    g = -y @ np.linalg.solve(a_in, b_ref) * i_b     # d(P, Q) pu / d(i_ref d, q) pu at DC
+    pair = [0, 1] if abs(g[0, 0]) + abs(g[1, 1]) >= abs(g[0, 1]) + abs(g[1, 0]) else [1, 0]
+    s = np.zeros((2, 2))
+    for out, axis in enumerate(pair):
+        s[axis, out] = np.sign(g[out, axis])
+    k = b_ref @ s * i_b
+    top = np.hstack([a_in - kp_o * k @ y, k])
+    bottom = np.hstack([-ki_o * y, np.zeros((2, 2))])
+    return np.vstack([top, bottom]), g
+
+
+def probe_outer(sc, gains):
+    parts = split(sc)
+    _, p0, _, s_b = power_rows(sc, parts)
+    print(f"outer P/Q loops (check: stator P at the operating point {p0 / s_b:.4f} pu)")
+    for kp_o, ki_o in gains:
+        poles = {}
+        for kr, t in SEED_ROWS.items():
+            a, _ = with_outer(sc, parts, kr, kp_o, ki_o)
+            poles[kr] = critical(a, parts["f1"], t)
+        a, b = poles[0.15], poles[0.1]
+        print(f"  Kp {kp_o:5.3g} Ki {ki_o:5.3g} pu: Krp 0.15 {a.real:+8.3f}{a.imag:+9.3f}j   "
+              f"Krp 0.1 {b.real:+8.3f}{b.imag:+9.3f}j   d sigma {b.real - a.real:+7.3f}  "
+              f"d omega {b.imag - a.imag:+7.3f}")
+
+
 def main(argv):
     sc = emt.load_scenario(argv[1] if len(argv) > 1 else "paper-sim")
     print("seed: d sigma +0.428 1/s, d omega -2.831 rad/s (Krp 0.15 -> 0.1)")
     probe(sc, "delay", [0.0, 3e-4, 6e-4, 1e-3, 2e-3, 5e-3])
     probe(sc, "ifilter", [1e-4, 3e-4, 1e-3, 3e-3, 1e-2])
     probe(sc, "pllfilter", [1e-3, 3e-3, 1e-2, 3e-2])
+    probe_outer(sc, [(0.0, 1e-6), (0.1, 5.0), (0.3, 10.0), (0.5, 20.0), (1.0, 50.0),
+                     (0.2, 2.0), (0.05, 1.0)])
 
 
 if __name__ == "__main__":

@@ -59,7 +59,14 @@ def critical_pole(scenario) -> complex:
 
 
 def admittance(scenario, f):
-    r = emt.device_admittance(scenario, f)
+    """Exact MSD admittance (S) of the hidden model: ``emt.device_admittance`` where the
+    model still offers it, else the application's MSD view of ``emt``'s dq admittance."""
+    if hasattr(emt, "device_admittance"):
+        r = emt.device_admittance(scenario, f)
+    else:
+        from apsam.app.models import device_admittance
+
+        r = device_admittance(scenario, f)
     return np.asarray(getattr(r, "matrix", r))
 
 

@@ -70,7 +70,13 @@ def with_overrides(scenario, overrides, what: str):
 def device_matrix(scenario, freq_hz) -> np.ndarray:
     """Exact MSD admittance of the device, ``(n, 2, 2)`` S (either return type of
     ``emt.device_admittance``: a response with ``.matrix`` or the array itself)."""
-    r = _emt().device_admittance(scenario, freq_hz)
+    emt = _emt()
+    if hasattr(emt, "device_admittance"):
+        r = emt.device_admittance(scenario, freq_hz)
+    else:  # the model API after the device seam: the MSD conversion lives in apsam.app
+        from .models import device_admittance
+
+        r = device_admittance(scenario, freq_hz)
     return np.asarray(getattr(r, "matrix", r))
 
 
@@ -151,10 +157,10 @@ class ModelAccess:
         u0 = self.u_base()
         for t in self.modes:
             sc = with_overrides(self.scenario(u0), t.overrides, f"--target {t.text()}")
-            lam = self._eigenvalues(sc)
-            if lam is None:
+            images = self._images(sc)
+            if images is None:
                 raise InputError(f"--target {t.text()}: no operating point at the base values")
-            fitted, in_band = match_mode(stationary_images(lam, self._f1(sc)), t)
+            fitted, in_band = match_mode(images, t)
             if not in_band:
                 raise InputError(
                     f"--target {t.text()}: no oscillatory mode within {t.band_rad_s:.3g} rad/s"
@@ -194,21 +200,19 @@ class ModelAccess:
         return self.base.with_overrides(ov)
 
     @staticmethod
-    def _f1(sc) -> float:
-        return float(sc.params.machine.f_rated_hz)
-
-    @staticmethod
-    def _eigenvalues(sc):
+    def _images(sc):
+        """Stationary-frame images of the closed loop's oscillatory modes (None: failed)."""
         try:
-            return np.asarray(_emt().closed_loop_eigen(sc).eigenvalues)
+            res = _emt().closed_loop_eigen(sc)
         except _TRIAL_ERRORS:
             return None
+        return stationary_images(np.asarray(res.eigenvalues), float(res.f1_hz))
 
     def _mode_residual(self, sc, t):
-        lam = self._eigenvalues(sc.with_overrides(t.overrides))
-        if lam is None:
+        images = self._images(sc.with_overrides(t.overrides))
+        if images is None:
             return np.full(2, PENALTY), complex(np.nan, np.nan), False
-        fitted, in_band = match_mode(stationary_images(lam, self._f1(sc)), t)
+        fitted, in_band = match_mode(images, t)
         if not np.isfinite(fitted):
             return np.full(2, PENALTY), fitted, False
         d = fitted - t.pole

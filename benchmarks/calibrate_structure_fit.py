@@ -1,0 +1,187 @@
+"""Item 2 of issue 10: the seed's reference modes fitted over today's unknowns *and* the
+structural options together, each option an augmented state matrix built from the public
+``A`` (see ``calibrate_structure.py`` for the split and its check).
+
+Augmented state ``X = [x, z_f (2), z_d (4), z_p (1), w (2)]`` (only the active blocks):
+
+* ``z_f``: first-order low-pass of the measured rotor current (time constant ``tau_if``),
+  used by both PI paths and the decoupling;
+* ``z_d``: 2nd-order Pade of a delay ``tau_d`` on the RSC voltage command;
+* ``z_p``: first-order low-pass on the PLL input (``tau_pll``);
+* ``w``: integrators of outer P and Q PI loops (``kp_o`` pu current per pu power,
+  ``ki_o`` per second) producing the rotor-current references;
+* ``k``: the rotor-side gain base (Krp, Kri, Krd read as ``k`` times ours).
+
+Ranges of the options (plausible for a 1.5 MW DFIG): ``tau_d`` 0 .. 1.5 ms (1.5 samples at
+>= 1 kHz), ``tau_if`` 0 .. 0.5 ms (a current filter above ~300 Hz), ``tau_pll`` 0 .. 10 ms,
+outer loops ``kp_o`` 0 .. 0.5, ``ki_o`` 0 .. 20 /s (bandwidth below the inner loop's),
+``k`` 0.3 .. 3. Run::
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/calibrate_structure_fit.py [STARTS]
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.stats import qmc
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import calibrate_structure as cs
+from bench_calibrate import SEED, UNKNOWNS
+
+import emt
+
+#: Structural options: name -> (lo, hi, log scale).
+OPTIONS = {"tau_d": (0.0, 1.5e-3, False), "tau_if": (0.0, 5e-4, False),
+           "tau_pll": (0.0, 1e-2, False), "kp_o": (0.0, 0.5, False),
+           "ki_o": (0.0, 20.0, False), "k": (0.3, 3.0, True)}
+TOL = (0.02, 0.5)
+
+
+def augmented(sc, parts, krp, opt):
+    """Closed-loop matrix with the options ``opt`` (dict of the OPTIONS names)."""
+    a_rest, b_v, c_r, e_x = parts["a_rest"], parts["b_v"], parts["c_r"], parts["e_x"]
+    n = a_rest.shape[0]
+    ix = parts["ix"]
+    sel = np.zeros((2, n))
+    sel[0, ix["x_rsc_d"]] = sel[1, ix["x_rsc_q"]] = 1.0
+    blocks = {"x": n}
+    if opt["tau_if"] > 0:
+        blocks["f"] = 2
+    if opt["tau_d"] > 0:
+        blocks["d"] = 4
+    if opt["tau_pll"] > 0:
+        blocks["p"] = 1
+    outer = opt["kp_o"] > 0 or opt["ki_o"] > 0
+    if outer:
+        blocks["o"] = 2
+    start, pos = {}, 0
+    for k, size in blocks.items():
+        start[k], pos = pos, pos + size
+    big = pos
+
+    def emb(mat, block):
+        out = np.zeros((mat.shape[0], big))
+        out[:, start[block]:start[block] + mat.shape[1]] = mat
+        return out
+
+    f_map = emb(np.eye(2), "f") if "f" in blocks else emb(c_r, "x")
+    r_map = np.zeros((2, big))
+    if outer:
+        y, _, v_ll, s_b = cs.power_rows(sc, parts)
+        i_b = 2 * s_b / (3 * math.sqrt(2.0 / 3.0) * v_ll)
+        _, g = cs.with_outer(sc, parts, krp, 0.0, 0.0)
+        pair = [0, 1] if abs(g[0, 0]) + abs(g[1, 1]) >= abs(g[0, 1]) + abs(g[1, 0]) else [1, 0]
+        s = np.zeros((2, 2))
+        for o, axis in enumerate(pair):
+            s[axis, o] = np.sign(g[o, axis])
+        r_map = i_b * s @ (-opt["kp_o"] * emb(y, "x") + emb(np.eye(2), "o"))
+    k = parts["kappa"]
+    m = np.array([[-krp, k], [-k, -krp]])
+    v_cmd = m @ f_map + krp * r_map + emb(sel, "x")
+    if "d" in blocks:
+        ap, bp, cp, dp = cs.pade2(opt["tau_d"])
+        v_app = np.kron(np.eye(2), dp) @ v_cmd + emb(np.kron(np.eye(2), cp), "d")
+    else:
+        v_app = v_cmd
+    a_x = emb(a_rest - b_v @ sel, "x") + b_v @ v_app + e_x * parts["ki"] @ (r_map - f_map)
+    rows = [a_x]
+    if "p" in blocks:
+        g_pll = parts["c_pll"]
+        kpp, kpi = parts["pll"]
+        a_x[ix["x_pll"], :n] -= kpi * g_pll
+        a_x[ix["delta_pll"], :n] -= kpp * g_pll
+        a_x[ix["x_pll"], start["p"]] += kpi
+        a_x[ix["delta_pll"], start["p"]] += kpp
+    if "f" in blocks:
+        rows.append((emb(c_r, "x") - emb(np.eye(2), "f")) / opt["tau_if"])
+    if "d" in blocks:
+        rows.append(np.kron(np.eye(2), bp) @ v_cmd + emb(np.kron(np.eye(2), ap), "d"))
+    if "p" in blocks:
+        rows.append((emb(parts["c_pll"][None, :], "x") - emb(np.eye(1), "p"))
+                    / opt["tau_pll"])
+    if outer:
+        y, *_ = cs.power_rows(sc, parts)
+        rows.append(-opt["ki_o"] * emb(y, "x"))
+    return np.vstack(rows)
+
+
+class Problem:
+    def __init__(self, options, unknowns=tuple(UNKNOWNS)):
+        self.base = emt.load_scenario("paper-sim")
+        self.unknowns = list(unknowns)
+        self.options = list(options)
+        self.nfev = 0
+
+    def values(self, u):
+        out = {}
+        for key, x in zip(self.unknowns, u[:len(self.unknowns)], strict=True):
+            lo, hi = UNKNOWNS[key]
+            log = lo > 0 and hi / lo >= 10
+            out[key] = float(lo * (hi / lo) ** x if log else lo + x * (hi - lo))
+        opt = {"tau_d": 0.0, "tau_if": 0.0, "tau_pll": 0.0, "kp_o": 0.0, "ki_o": 0.0,
+               "k": 1.0}
+        for key, x in zip(self.options, u[len(self.unknowns):], strict=True):
+            lo, hi, log = OPTIONS[key]
+            opt[key] = float(lo * (hi / lo) ** x if log else lo + x * (hi - lo))
+        return out, opt
+
+    def poles(self, u):
+        vals, opt = self.values(u)
+        p = self.base.params.rsc
+        ov = [f"{k}={v!r}" for k, v in vals.items()]
+        ov += [f"rsc.ki={p.ki * opt['k']!r}", f"rsc.kd={p.kd * opt['k']!r}"]
+        sc = self.base.with_overrides(ov)
+        parts = cs.split(sc)
+        return {kr: cs.critical(augmented(sc, parts, kr * opt["k"], opt), parts["f1"], t)
+                for kr, t in SEED.items()}
+
+    def residual(self, u):
+        self.nfev += 1
+        try:
+            poles = self.poles(u)
+        except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError):
+            return np.full(4, 1e4)
+        r = []
+        for kr, t in SEED.items():
+            d = poles[kr] - t
+            r += [d.real / TOL[0], d.imag / TOL[1]] if np.isfinite(d) else [1e4, 1e4]
+        return np.array(r)
+
+
+def fit(options, starts=6, seed=0):
+    prob = Problem(options)
+    n = len(prob.unknowns) + len(options)
+    u0 = qmc.LatinHypercube(d=n, seed=seed).random(starts)
+    best = None
+    for u in u0:
+        sol = least_squares(prob.residual, u, bounds=(0, 1), diff_step=1e-4, max_nfev=150)
+        if best is None or sol.cost < best.cost:
+            best = sol
+    vals, opt = prob.values(best.x)
+    poles = prob.poles(best.x)
+    print(f"options {options}: chi2 {2 * best.cost:.4g} ({prob.nfev} evaluations)")
+    for kr, t in SEED.items():
+        d = poles[kr] - t
+        print(f"  Krp {kr}: fitted {poles[kr].real:+.4f}{poles[kr].imag:+.4f}j  d sigma "
+              f"{d.real:+.4f}  d omega {d.imag:+.3f}")
+    print("  options: " + ", ".join(f"{k} = {opt[k]:.4g}" for k in options))
+    print("  unknowns: " + ", ".join(f"{k} = {v:.4g}" for k, v in vals.items()))
+    return best
+
+
+def main(argv):
+    starts = int(argv[1]) if len(argv) > 1 else 6
+    for options in (["tau_d"], ["tau_if"], ["tau_pll"], ["kp_o", "ki_o"], ["k"],
+                    ["tau_d", "tau_if", "tau_pll", "kp_o", "ki_o", "k"]):
+        fit(options, starts)
+
+
+if __name__ == "__main__":
+    main(sys.argv)
