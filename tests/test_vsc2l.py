@@ -9,8 +9,10 @@ Tolerances and why:
   over 0.2 s with a stiff Pade mode, |lambda dt| = 1.09);
 * sweep rig vs ``terminal_state_space``: 1e-3 of ||Y|| (the issue's acceptance); measured
   ~4e-6 (the 1e-3 pu tones' nonlinearity and the settled transient);
-* ringdown vs eigenvalue: 0.05 1/s and 0.05 Hz (the issue asks 0.05 1/s and 0.1 Hz for the
-  APSAM pole; a 0.9 s window of a mode at -2.1 1/s gives a matrix-pencil error far below);
+* ringdown vs eigenvalue: 1e-3 1/s and 1e-3 Hz, 50 to 100 times tighter than the issue's
+  0.05 1/s and 0.1 Hz: the pulse leaves the operating point as it was and the waveforms are
+  noise-free, so the matrix pencil is limited by the pulse's nonlinearity (measured 5e-7 1/s
+  and 6e-8 Hz);
 * PSCAD scan (skipped without ``../shared``): the issue's acceptance, whole-matrix
   (Frobenius) relative error median <= 2 %, worst <= 5 %, diagonal medians <= 2 %.
 """
@@ -34,6 +36,9 @@ from emt.seam import device
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "emt" / "scenarios" / "vsc-2l-scr2.toml"
 REF = ROOT.parent / "shared" / "reference" / "external" / "ztool-2lvsc"
+#: A 10 ms pulse of +0.005 pu on the Q reference: it rings the modes down and leaves
+#: the operating point (and so the eigenvalues) as they were.
+PULSE = ("power.q_ref_pu=0.105@0.02", "power.q_ref_pu=0.1@0.03")
 DEV = device("vsc-2l")
 
 
@@ -154,7 +159,7 @@ def test_closed_loop_is_the_terminal_model_on_the_network(params, op):
 
 
 def test_ringdown_matches_the_closed_loop_eigenvalue(params):
-    """At 20 % compensation the 46 Hz (dq) mode is lightly damped (-2.1 1/s); a small step
+    """At 20 % compensation the 46 Hz (dq) mode is lightly damped (-2.1 1/s); a short pulse
     of the Q reference rings it down; the matrix pencil on the PCC current (dq) finds it."""
     p = replace_field(params, "grid.compensation", 0.2)
     op = DEV.operating_point(p)
@@ -163,15 +168,15 @@ def test_ringdown_matches_the_closed_loop_eigenvalue(params):
     osc = lam[(lam.imag > 2 * np.pi * 30) & (lam.imag < 2 * np.pi * 60)]
     ref = osc[np.argmax(osc.real)]
     assert -3.0 < ref.real < -1.0
-    run = DEV.simulate(p, 1.0, events=["power.q_ref_pu=0.105@0.02"], decimate=200, op=op)
+    run = DEV.simulate(p, 1.0, events=PULSE, decimate=200, op=op)
     assert not run.diverged
     t = run.t
     keep = t >= 0.1
     x = np.column_stack([run.channels["i_g_d"][keep], run.channels["i_g_q"][keep]])
     fit = modal.matrix_pencil(x, float(t[1] - t[0]), t0=float(t[keep][0]))
     mode = modal.dominant_mode(fit, band_hz=(30.0, 60.0))
-    assert mode.sigma == pytest.approx(ref.real, abs=0.05)
-    assert mode.freq_hz == pytest.approx(ref.imag / (2 * np.pi), abs=0.05)
+    assert mode.sigma == pytest.approx(ref.real, abs=1e-3)
+    assert mode.freq_hz == pytest.approx(ref.imag / (2 * np.pi), abs=1e-3)
 
 
 def test_runs_reject_a_step_beyond_the_delay(params):
