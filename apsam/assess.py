@@ -48,7 +48,7 @@ from threadpoolctl import threadpool_limits
 from . import crossings as cr
 from . import idta
 from .critical_pole import estimate_critical_pole
-from .determinant import FORMS, det2, determinant_from_matrices
+from .determinant import FORMS, adj2, axis_pole_factor, d_noise_std, det2, determinant_from_matrices
 from .errors import InputError
 from .gnc import gnc_details
 from .model_route import ModelRoute, model_route
@@ -78,50 +78,6 @@ def axis_pole_alphas(freq_hz: np.ndarray, poles_hz) -> tuple[float, ...]:
         gap = f[i] - f[i - 1] if 0 < i < f.size else med
         out.append(2.0 * np.pi * max(ALPHA_MIN_HZ, ALPHA_GAPS * max(gap, med)))
     return tuple(out)
-
-
-def axis_pole_factor(freq_hz: np.ndarray, poles_hz, alphas) -> np.ndarray:
-    """``prod_p (jw - j w_p) / (jw - j w_p + alpha_p)`` at ``freq_hz`` (Hz), dimensionless."""
-    s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
-    out = np.ones(s.shape, dtype=complex)
-    for fp, alpha in zip(poles_hz, alphas, strict=True):
-        sp = 2j * np.pi * fp
-        out = out * (s - sp) / (s - sp + alpha)
-    return out
-
-
-def _adj2(m: np.ndarray) -> np.ndarray:
-    """Adjugate of a stack of 2x2 matrices (``adj(M) = det(M) M^-1``, also when singular)."""
-    out = np.empty_like(m)
-    out[:, 0, 0], out[:, 1, 1] = m[:, 1, 1], m[:, 0, 0]
-    out[:, 0, 1], out[:, 1, 0] = -m[:, 0, 1], -m[:, 1, 0]
-    return out
-
-
-def d_noise_std(z_grid: np.ndarray, y_dfig: np.ndarray, form: str) -> np.ndarray:
-    """Standard deviation of D per unit relative noise on the device admittance (first order).
-
-    With independent circular noise of relative standard deviation 1 on each entry of
-    ``Y_DFIG``, ``dD = sum_ij G_ij Y_ij eps_ij`` and ``std(D) = sqrt(sum_ij |G_ij Y_ij|^2)``,
-    ``G = dD/dY``:
-
-    * admittance form, ``F = I + Z Y``: ``dD = tr(adj(F) Z dY)``, ``G = (adj(F) Z)^T``;
-    * impedance form, ``F = I + Y^-1 Z^-1``: ``d(Y^-1) = -Y^-1 dY Y^-1`` gives
-      ``G = -(Y^-1 Z^-1 adj(F) Y^-1)^T``.
-
-    Parameters
-    ----------
-    z_grid, y_dfig : ndarray, shape (n, 2, 2)
-        Ohm and siemens.
-    form : {"admittance", "impedance"}
-    """
-    z, y = np.asarray(z_grid), np.asarray(y_dfig)
-    if form == "admittance":
-        g = np.swapaxes(_adj2(np.eye(2)[None] + z @ y) @ z, 1, 2)
-    else:
-        zd, yg = invert_matrix(y), invert_matrix(z)
-        g = -np.swapaxes(zd @ yg @ _adj2(np.eye(2)[None] + zd @ yg) @ zd, 1, 2)
-    return np.sqrt(np.sum(np.abs(g * y) ** 2, axis=(1, 2)))
 
 
 def _det_winding(freq_hz, d, f1_hz, noise):
@@ -183,7 +139,7 @@ def impedance_form_correction(freq_hz: np.ndarray, z_grid: np.ndarray, y_dfig: n
     # d det M = tr(adj(M) dY)
     noise = None
     if noise_rel > 0:
-        noise = noise_rel * np.sqrt(np.sum(np.abs(np.swapaxes(_adj2(m), 1, 2) * yy) ** 2,
+        noise = noise_rel * np.sqrt(np.sum(np.abs(np.swapaxes(adj2(m), 1, 2) * yy) ** 2,
                                            axis=(1, 2)))
     zeros, why = _det_winding(freq_hz, prod, f1_hz, noise)
     if zeros is not None and zeros < 0:

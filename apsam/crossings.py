@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .results import Crossing, UnresolvedInterval
+from .results import UnresolvedInterval
 
 #: The angle of each crossing type's half-axis, rad (index = type).
 TYPE_ANGLE = np.array([np.nan, 0.0, -np.pi / 2, np.pi, np.pi / 2])
@@ -94,29 +94,6 @@ def locate_crossings(freq_hz: np.ndarray, d: np.ndarray):
     idx, t, typ = idx[order], t[order], typ[order]
     freq = f[idx] + t * (f[idx + 1] - f[idx])
     return freq, typ, idx, t
-
-
-def crossings(freq_hz: np.ndarray, d: np.ndarray) -> list[Crossing]:
-    """The axis crossings of the sampled trajectory with their IDTA levels.
-
-    Parameters
-    ----------
-    freq_hz : ndarray, shape (n,)
-        Strictly increasing frequencies, Hz.
-    d : ndarray, shape (n,)
-        D(jw) samples.
-
-    Returns
-    -------
-    list of :class:`~apsam.results.Crossing`
-        In path order; ``level`` from :func:`apsam.idta.idta_levels`.
-    """
-    from .idta import idta_levels  # idta builds on crossing types, not the other way round
-
-    freq, typ, idx, _ = locate_crossings(freq_hz, d)
-    levels = idta_levels(typ)
-    return [Crossing(float(fc), int(tc), int(lc), int(ic))
-            for fc, tc, lc, ic in zip(freq, typ, levels, idx, strict=True)]
 
 
 def _lagrange_windows(x: np.ndarray, y: np.ndarray, first: np.ndarray, width: int,

@@ -61,3 +61,47 @@ def determinant(device: FrequencyResponse, grid, form: str = "admittance") -> np
     y = device if device.kind == "admittance" else device.inverted()
     z = grid.impedance(y.freq_hz, y.f1_hz)
     return determinant_from_matrices(z, y.matrix, form)
+
+
+def axis_pole_factor(freq_hz: np.ndarray, poles_hz, alphas) -> np.ndarray:
+    """``prod_p (jw - j w_p) / (jw - j w_p + alpha_p)`` at ``freq_hz`` (Hz), dimensionless."""
+    s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
+    out = np.ones(s.shape, dtype=complex)
+    for fp, alpha in zip(poles_hz, alphas, strict=True):
+        sp = 2j * np.pi * fp
+        out = out * (s - sp) / (s - sp + alpha)
+    return out
+
+
+def adj2(m: np.ndarray) -> np.ndarray:
+    """Adjugate of a stack of 2x2 matrices (``adj(M) = det(M) M^-1``, also when singular)."""
+    out = np.empty_like(m)
+    out[:, 0, 0], out[:, 1, 1] = m[:, 1, 1], m[:, 0, 0]
+    out[:, 0, 1], out[:, 1, 0] = -m[:, 0, 1], -m[:, 1, 0]
+    return out
+
+
+def d_noise_std(z_grid: np.ndarray, y_dfig: np.ndarray, form: str) -> np.ndarray:
+    """Standard deviation of D per unit relative noise on the device admittance (first order).
+
+    With independent circular noise of relative standard deviation 1 on each entry of
+    ``Y_DFIG``, ``dD = sum_ij G_ij Y_ij eps_ij`` and ``std(D) = sqrt(sum_ij |G_ij Y_ij|^2)``,
+    ``G = dD/dY``:
+
+    * admittance form, ``F = I + Z Y``: ``dD = tr(adj(F) Z dY)``, ``G = (adj(F) Z)^T``;
+    * impedance form, ``F = I + Y^-1 Z^-1``: ``d(Y^-1) = -Y^-1 dY Y^-1`` gives
+      ``G = -(Y^-1 Z^-1 adj(F) Y^-1)^T``.
+
+    Parameters
+    ----------
+    z_grid, y_dfig : ndarray, shape (n, 2, 2)
+        Ohm and siemens.
+    form : {"admittance", "impedance"}
+    """
+    z, y = np.asarray(z_grid), np.asarray(y_dfig)
+    if form == "admittance":
+        g = np.swapaxes(adj2(np.eye(2)[None] + z @ y) @ z, 1, 2)
+    else:
+        zd, yg = invert_matrix(y), invert_matrix(z)
+        g = -np.swapaxes(zd @ yg @ adj2(np.eye(2)[None] + zd @ yg) @ zd, 1, 2)
+    return np.sqrt(np.sum(np.abs(g * y) ** 2, axis=(1, 2)))

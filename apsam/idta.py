@@ -45,7 +45,8 @@ import dataclasses
 
 import numpy as np
 
-from .crossings import TYPE_ANGLE
+from .crossings import TYPE_ANGLE, locate_crossings
+from .results import Crossing
 
 #: The largest closure gap (rad) accepted. For a real system the two ends are mirror images
 #: (``arg D_last = -arg D_first``) and ``D ~ c s^k`` with ``c`` real, so the unseen tails
@@ -312,3 +313,24 @@ def closed_levels(types: np.ndarray, closing: np.ndarray) -> tuple[np.ndarray, n
     lv = idta_levels(t)
     n = len(types)
     return lv[:n], lv[n:]
+
+
+def crossings(freq_hz: np.ndarray, d: np.ndarray) -> list[Crossing]:
+    """The axis crossings of the sampled trajectory with their IDTA levels.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (n,)
+        Strictly increasing frequencies, Hz.
+    d : ndarray, shape (n,)
+        D(jw) samples.
+
+    Returns
+    -------
+    list of :class:`~apsam.results.Crossing`
+        In path order; ``level`` from :func:`apsam.idta.idta_levels`.
+    """
+    freq, typ, idx, _ = locate_crossings(freq_hz, d)
+    levels = idta_levels(typ)
+    return [Crossing(float(fc), int(tc), int(lc), int(ic))
+            for fc, tc, lc, ic in zip(freq, typ, levels, idx, strict=True)]

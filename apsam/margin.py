@@ -511,7 +511,7 @@ def winding_count(y: FrequencyResponse, grid, form: str = "admittance",
     f_ref, d_ref = cr.refine_path(f, d)
     cross = [dataclasses.replace(c, interval=int(np.clip(np.searchsorted(f, c.freq_hz) - 1, 0,
                                                          f.size - 2)))
-             for c in cr.crossings(f_ref, d_ref)]
+             for c in idta.crossings(f_ref, d_ref)]
     types = np.array([c.type for c in cross], dtype=int)
     wind = idta.winding(f_ref, d_ref, types, f1)
     noise = noise_rel * d_noise_std(z, m, form) * np.abs(factor) if noise_rel > 0 else None

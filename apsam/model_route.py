@@ -25,7 +25,7 @@ started from other poles (mutual nearest zeros; where the data determine a zero,
 agree on it; a model of higher order instead adds poles the data do not ask for, whose
 doublets displace zeros arbitrarily), combined with the first-order effect of the noise,
 ``|dz| = std(D) / |D'(z)|`` with ``std(D)`` the noise of D at ``j Im z``
-(:func:`apsam.assess.d_noise_std`), taken without the averaging over neighbouring samples
+(:func:`apsam.determinant.d_noise_std`), taken without the averaging over neighbouring samples
 that a fit provides (conservative); the noise level there is the larger of the scan's noise
 and the fit's residual.
 """
@@ -37,6 +37,7 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
+from .determinant import d_noise_std
 from .msd import A_MSD, A_MSD_INV, msd_to_dq
 from .vector_fit import StateSpace, VectorFit, fit_response, initial_poles
 
@@ -318,7 +319,6 @@ def _mutual_partner(zeros: np.ndarray, other: np.ndarray, i: int) -> complex | N
 def _zero_uncertainties(zeros, other, dev, z_at, level):
     """(real, imag) one-sigma uncertainty per zero (module docstring); ``level`` is the
     larger of the noise and the fit residual (the model's own error acts as noise)."""
-    from .assess import d_noise_std  # assess builds on this module, not the other way
 
     out = []
     for i, z in enumerate(zeros):

@@ -30,6 +30,7 @@ import numpy as np
 from . import crossings as cr
 from . import evidence as ev
 from . import idta
+from .determinant import axis_pole_factor
 from .results import CriticalPole, UnresolvedInterval
 
 TWO_PI = 2.0 * np.pi
@@ -40,7 +41,7 @@ def path_count(f: np.ndarray, d: np.ndarray, f1: float) -> tuple[list, idta.Wind
     f_ref, d_ref = cr.refine_path(f, d)
     cross = [dataclasses.replace(c, interval=int(np.clip(np.searchsorted(f, c.freq_hz) - 1, 0,
                                                          f.size - 2)))
-             for c in cr.crossings(f_ref, d_ref)]
+             for c in idta.crossings(f_ref, d_ref)]
     types = np.array([c.type for c in cross], dtype=int)
     return cross, idta.winding(f_ref, d_ref, types, f1)
 
@@ -73,7 +74,6 @@ def _suspects(prep, path, model) -> list[ev.Suspect]:
 
 def _hybrid_count(prep, model, suspects) -> int | None:
     """The winding with the model's D inserted in the suspect intervals."""
-    from .assess import axis_pole_factor  # assess builds on this module
 
     def d_model(x):
         return model.determinant(x) * axis_pole_factor(x, prep.poles, prep.alphas)

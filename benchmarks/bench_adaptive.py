@@ -24,6 +24,8 @@ import warnings
 
 import numpy as np
 
+from apsam.app import models
+
 CASES = (("paper-sim", ("rsc.kp=0.15",)), ("paper-sim", ("rsc.kp=0.1",)),
          ("paper-hil", ("grid.cs=800e-6",)))
 
@@ -43,9 +45,9 @@ def main() -> int:
     ap.add_argument("--tol-omega", type=float, default=0.2, help="rad/s")
     args = ap.parse_args()
     import emt
+    from apsam.app.adaptive import adaptive_sweep
     from apsam.assess import assess
-    from sweep import emt_rig, run_sweep, uniform_plan
-    from sweep.adaptive import adaptive_sweep
+    from sweep import run_sweep, scenario_rig, uniform_plan
 
     print(f"adaptive tolerances: {args.tol_sigma} 1/s, {args.tol_omega} rad/s")
     print(f"machine: {platform.machine()} {platform.processor() or ''}, "
@@ -55,10 +57,10 @@ def main() -> int:
     print(hdr)
     ok_all = True
     for scen, ov in CASES:
-        rig = emt_rig(scen, ov)
+        rig = scenario_rig(scen, ov)
         rig.warm_up()
         eig = emt.closed_loop_eigen(rig.device)
-        grid = emt.grid_impedance(rig.device)
+        grid = models.grid_impedance(rig.device)
         rows = {}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

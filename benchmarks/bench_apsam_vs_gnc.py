@@ -24,10 +24,10 @@ import numpy as np
 from apsam import crossings as cr
 from apsam import idta
 from apsam import synthetic as sy
+from apsam.app.reproduce import cpu_name
 from apsam.determinant import determinant_from_matrices
 from apsam.gnc import gnc
 from apsam.grid import SeriesRLC
-from apsam.reproduce import cpu_name
 
 F1 = 50.0
 

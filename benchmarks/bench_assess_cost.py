@@ -23,9 +23,9 @@ from threadpoolctl import threadpool_limits
 
 from apsam import assess as am
 from apsam import synthetic_cases as sc
+from apsam.app.reproduce import cpu_name
 from apsam.grid import SeriesRLC
 from apsam.io import read_response
-from apsam.reproduce import cpu_name
 
 ZTOOL = Path(__file__).resolve().parents[2] / "shared" / "reference" / "external" / \
     "ztool-2lvsc"

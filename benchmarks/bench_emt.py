@@ -31,9 +31,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 import emt  # noqa: E402
-from emt import kernel  # noqa: E402
-from emt import model as m  # noqa: E402
-from emt.packing import state_scales  # noqa: E402
+from emt.devices.dfig import kernel  # noqa: E402
+from emt.devices.dfig import model as m  # noqa: E402
+from emt.devices.dfig.packing import state_scales  # noqa: E402
 
 
 def _kernel_speed(sc, op, dt, t_sim):

@@ -3,9 +3,9 @@
 Each configuration runs in its own process (``ru_maxrss`` is a per-process high-water mark):
 
 * ``memory``  — :func:`emt.simulate` (the record kept in memory; the baseline);
-* ``null``    — :func:`emt.simulation.simulate_stream` into a sink that keeps nothing (the
+* ``null``    — `simulate_stream` (DFIG) into a sink that keeps nothing (the
   cost of chunking and of the run-time checks alone);
-* ``parts``   — :func:`emt.simulation.simulate_stream` into NPZ parts on disk (all 47
+* ``parts``   — :func:`emt.devices.dfig.simulation.simulate_stream` into NPZ parts on disk (all 47
   channels), as ``apsam simulate --out`` does for records above the memory budget.
 
 Reported: CPU (``time.process_time``) and wall seconds of the run, peak RSS (MiB), and the
@@ -28,7 +28,7 @@ CHILD = r"""
 import json, resource, sys, tempfile, time
 import emt
 from emt.recording import NullSink, PartsWriter
-from emt.simulation import channel_names, simulate_stream
+from emt.devices.dfig.simulation import channel_names, simulate_stream
 kind, t_end = sys.argv[1], float(sys.argv[2])
 sc = emt.load_scenario("paper-sim")
 op = emt.operating_point(sc)

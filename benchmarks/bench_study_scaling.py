@@ -1,4 +1,4 @@
-"""Wall time of a parameter study (``sweep.study.run_study``) vs the number of workers.
+"""Wall time of a parameter study (``apsam.app.study.run_study``) vs the number of workers.
 
 Runs the same study with 1 and 2 local workers (one operating point per task, one adaptive
 sweep per point) and optionally on a ``distributed.LocalCluster`` on loopback with 2
@@ -32,7 +32,7 @@ def main() -> int:
     ap.add_argument("--dask", action="store_true", help="also on a LocalCluster")
     ap.add_argument("--out", default=None, help="keep the study directories here")
     args = ap.parse_args()
-    from sweep.study import parse_grid_param, run_study, summary, without_timing
+    from apsam.app.study import parse_grid_param, run_study, summary, without_timing
 
     axes = [parse_grid_param(g) for g in FULL] if args.full else list(SMALL)
     n = 1

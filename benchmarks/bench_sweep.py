@@ -47,6 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
+from apsam.app import models
+
 #: Measured with commit 28b2ea3 (before issue 18) on this machine: (runs, simulated s,
 #: planner CPU s) of the default design, and the CLI seed sweep.
 BEFORE = {
@@ -86,7 +88,7 @@ class _Run:
 def ivp_runner(scenario, t_end, *, dt, tones_hz, tone_phasors, t_record=0.0, decimate=1,
                op=None, rtol=1e-6, max_step=None):
     """``emt.simulate_device`` written with ``scipy.integrate.solve_ivp`` (baseline): the
-    same right-hand side (``emt.model.rhs_device``, tones by cos/sin), RK45, sampled on
+    same right-hand side (``emt.devices.dfig.model.rhs_device``, tones by cos/sin), RK45, sampled on
     the kernel's output grid."""
     from scipy.integrate import solve_ivp
 
@@ -130,9 +132,8 @@ EQUAL_ERR = 1.01
 def _err(resp, device, exclude_hz=None) -> float:
     """Largest element error relative to ||Y(fp)||_2; optionally without fp within
     ``exclude_hz`` of f1 (where the settling transient of the slow loops dominates)."""
-    import emt
 
-    y = emt.device_admittance(device, resp.freq_hz).matrix
+    y = models.device_admittance(device, resp.freq_hz).matrix
     e = np.abs(resp.matrix - y).max(axis=(1, 2)) / np.linalg.norm(y, 2, axis=(1, 2))
     if exclude_hz is not None:
         e = e[np.abs(resp.freq_hz - resp.f1_hz) > exclude_hz + 1e-9]
@@ -140,10 +141,10 @@ def _err(resp, device, exclude_hz=None) -> float:
 
 
 def kernel_speed(rig, n_tones: int, t_sim: float = 2.0, dt: float = 20e-6) -> float:
-    """Simulated s per CPU s of ``emt.kernel.run_device`` with ``n_tones`` tones."""
+    """Simulated s per CPU s of ``emt.devices.dfig.kernel.run_device`` with ``n_tones`` tones."""
     from emt import kernel
     from emt import model as m
-    from emt.packing import state_scales
+    from emt.devices.dfig.packing import state_scales
 
     op = rig.op
     f = 50.0 + 7.0 * np.arange(1, n_tones + 1)
@@ -231,7 +232,7 @@ def bench_cli(scenario, overrides, repeat):
     walls, cpus = [], []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "y.csv"
-        cmd = [sys.executable, "-m", "apsam.cli", "sweep", "--scenario", scenario]
+        cmd = [sys.executable, "-m", "apsam.app.cli", "sweep", "--scenario", scenario]
         for o in overrides:
             cmd += ["--set", o]
         cmd += ["--plan", "seed", "--quiet", "--out", str(out)]
@@ -257,9 +258,9 @@ def mark(name):
     out.append((name, t - T, c - C)); T, C = t, c
 import numpy; mark("import numpy")
 import numba; mark("import numba")
-import scipy.optimize; mark("import scipy.optimize (emt.equilibrium)")
-import apsam.cli, apsam.io; mark("import apsam.cli, apsam.io")
-import emt, emt.simulation; mark("import emt (kernel: stale-cache check)")
+import scipy.optimize; mark("import scipy.optimize (emt.devices.dfig.equilibrium)")
+import apsam.app.cli, apsam.io; mark("import apsam.app.cli, apsam.io")
+import emt, emt.devices.dfig.simulation; mark("import emt (kernel: stale-cache check)")
 from sweep.rig import as_rig
 from sweep.core import run_sweep
 from sweep.injection import InjectionDesign, design_sweep
@@ -356,9 +357,9 @@ def main() -> int:
     args = ap.parse_args()
     overrides = args.overrides if args.overrides is not None else ["rsc.kp=0.15"]
 
-    from sweep import emt_rig
+    from sweep import scenario_rig
 
-    rig = emt_rig(args.scenario, overrides)
+    rig = scenario_rig(args.scenario, overrides)
     rig.warm_up()
     print(f"machine: {_machine()}; {_load()}; workers {args.workers}")
     print(f"scenario {args.scenario} {' '.join(overrides)}")

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from apsam.app import models
+
 SEED_TABLES = Path(__file__).resolve().parents[2] / "shared" / "reference" / "seed_tables.json"
 
 
@@ -37,7 +39,7 @@ def plan_with_band(df: str, f1: Fraction):
 def main() -> int:
     import emt
     from apsam.assess import assess
-    from sweep import emt_rig, run_sweep
+    from sweep import run_sweep, scenario_rig
 
     seed = {}
     if SEED_TABLES.exists():
@@ -47,12 +49,12 @@ def main() -> int:
           f"{'sigma':>9s} {'omega':>9s} {'ref sigma':>9s} {'ref omega':>9s} "
           f"{'seed':>20s}")
     for col, kp in enumerate(("0.15", "0.1")):
-        rig = emt_rig("paper-sim", [f"rsc.kp={kp}"])
+        rig = scenario_rig("paper-sim", [f"rsc.kp={kp}"])
         rig.warm_up()
         eig = emt.closed_loop_eigen(rig.device)
         w1 = 2 * math.pi * rig.f1_hz
         modes = [complex(lam) for lam in np.asarray(eig.eigenvalues) if lam.imag > 0]
-        grid = emt.grid_impedance(rig.device)
+        grid = models.grid_impedance(rig.device)
         for df in ("2", "1", "0.5"):
             plan = plan_with_band(df, Fraction(repr(rig.f1_hz)))
             t0 = time.perf_counter()

@@ -1,35 +1,43 @@
-"""Averaged EMT model of a grid-tied DFIG (numba kernel), its operating point, events and
-linearisation.
+"""Models: converter devices behind one seam (the DFIG first, the sweep tests' exact toy,
+a grid-following 2-level VSC), their networks, parameters and scenarios, operating points,
+numba kernels for time-domain runs, linearisation and modal identification of waveforms.
 
-Public API (used by :mod:`sweep` and the command line)::
+Imports neither :mod:`sweep` nor :mod:`apsam`. Public API (lazy: numba loads on first run)::
 
-    load_scenario, list_scenarios, Scenario
-    operating_point(scenario) -> OperatingPoint
-    simulate(scenario, t_end, *, dt=None, events=(), decimate=None) -> SimResult
+    load_scenario(name_or_path, overrides=()) -> Scenario     list_scenarios()
+    operating_point(scenario)             rig_info(scenario) -> RigInfo
+    simulate(scenario, t_end, *, dt=None, events=(), decimate=None) -> result
     simulate_device(scenario, t_end, *, dt, tones_hz, tone_phasors, t_record=0.0,
-                    decimate=1, op=None) -> DeviceRun
-    device_admittance(scenario, freq_hz) -> apsam.response.FrequencyResponse
-    closed_loop_eigen(scenario) -> EigenResult
-    grid_impedance(scenario) -> apsam.grid.SeriesRLC
-    ParameterStep, VoltageDip, parse_event
-    parse_freqs(spec) -> ndarray (Hz; "5,55.5,-300" or "start:stop:step", exact decimals)
-    parse_freqs_exact(spec) -> list[Fraction] (the same frequencies, exact)
+                    decimate=1, op=None) -> TerminalRun   (the sweep rig's runner)
+    closed_loop_eigen(scenario) -> EigenResult   device_state_space(scenario) -> StateSpace
+    terminal_admittance_dq(scenario, s_dq) -> ndarray (n, 2, 2), S
+    grid_branch(scenario) -> SeriesBranch     device(kind) -> Device
+    ParameterStep, VoltageDip, parse_event (DFIG events)
+    parse_freqs(spec) -> ndarray (Hz)     parse_freqs_exact(spec) -> list[Fraction]
+
+Layout: :mod:`emt.seam` (the device protocol and registry), :mod:`emt.network`,
+:mod:`emt.parameters`, :mod:`emt.scenario`, :mod:`emt.runs`, :mod:`emt.linearize`,
+:mod:`emt.stepping` (shared kernel pieces), :mod:`emt.recording`, :mod:`emt.modal`,
+:mod:`emt.freqs`, and one sub-package per device in :mod:`emt.devices`.
 """
 
-from apsam.lazy import lazy_exports
+from emt.lazy import lazy_exports
 
 #: Public name -> submodule defining it. Imported on first use (PEP 562), so that
 #: ``apsam --help`` or ``apsam assess`` do not pay for numba and scipy.optimize.
 _EXPORTS = {
-    "ParameterStep": "events", "VoltageDip": "events", "parse_event": "events",
-    "EigenResult": "linearize", "StateSpace": "linearize",
-    "closed_loop_eigen": "linearize", "device_admittance": "linearize",
-    "device_state_space": "linearize", "grid_impedance": "linearize",
-    "linearize_report": "linearize",
-    "OperatingPoint": "equilibrium", "operating_point": "equilibrium",
+    "InputError": "errors",
+    "ParameterStep": "devices.dfig.events", "VoltageDip": "devices.dfig.events",
+    "parse_event": "devices.dfig.events",
+    "EigenResult": "linearize", "Mode": "linearize",
+    "closed_loop_eigen": "linearize", "device_state_space": "linearize",
+    "terminal_admittance_dq": "linearize",
+    "Device": "seam", "RigInfo": "seam", "StateSpace": "seam", "TerminalRun": "seam",
+    "device": "seam",
+    "SeriesBranch": "network",
+    "grid_branch": "runs", "operating_point": "runs", "rig_info": "runs", "simulate": "runs",
+    "simulate_device": "runs", "simulate_stream": "runs", "estimate_record": "runs",
     "Scenario": "scenario", "list_scenarios": "scenario", "load_scenario": "scenario",
-    "DeviceRun": "simulation", "SimResult": "simulation", "simulate": "simulation",
-    "simulate_device": "simulation",
     "parse_freqs": "freqs", "parse_freqs_exact": "freqs",
 }
 

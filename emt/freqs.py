@@ -14,7 +14,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from apsam.errors import InputError
+from emt.errors import InputError
 
 __all__ = ["MAX_POINTS", "parse_freqs", "parse_freqs_exact", "to_fraction"]
 

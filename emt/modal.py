@@ -36,7 +36,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from apsam.errors import InputError
+from emt.errors import InputError
 
 __all__ = [
     "ModalFit",

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from apsam.errors import InputError
+from emt.errors import InputError
 
 #: Memory budget of a run's record, bytes: a record up to this size is kept in memory (and
 #: written as one NPZ); a larger one streams to disk in parts of about this size.

@@ -1,10 +1,12 @@
-"""Scenarios: a named parameter set (built-in TOML or any TOML file) plus overrides.
+"""Scenarios: a named parameter set of one device (built-in TOML or any TOML file) plus
+overrides.
 
-A scenario file has one table per parameter group (``[machine]``, ``[rsc]``, ``[gsc]``,
-``[dclink]``, ``[pll]``, ``[grid]``, ``[operating]``, ``[solver]``), an optional
-``[scenario]`` table (``name``, ``description``) and a ``[notes]`` table of strings that
-document each assumption (printed by ``apsam linearize``). Missing fields take the defaults of
-:mod:`emt.params`. Overrides are strings ``"group.field=value"``.
+A scenario file has an optional ``[scenario]`` table (``name``, ``description`` and
+``device``, the device kind of :data:`emt.seam.DEVICE_MODULES`; ``"dfig"`` when absent), one
+table per parameter group of that device (the DFIG's: ``[machine]``, ``[rsc]``, ``[gsc]``,
+``[dclink]``, ``[pll]``, ``[grid]``, ``[operating]``, ``[solver]``) and a ``[notes]`` table
+of strings that document each assumption (printed by ``apsam linearize``). Missing fields
+take the device's defaults. Overrides are strings ``"group.field=value"``.
 """
 
 from __future__ import annotations
@@ -13,18 +15,25 @@ import dataclasses
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from apsam.errors import InputError
+from . import parameters, seam
+from .errors import InputError
 
-from .params import GROUP_CLASSES, Params, field_names, replace_field
+
+def builtin_scenarios() -> tuple[str, ...]:
+    """Names of the built-in scenarios (the TOML files in ``emt/scenarios/``)."""
+    files = resources.files("emt").joinpath("scenarios").iterdir()
+    return tuple(sorted(f.name[:-5] for f in files if f.name.endswith(".toml")))
+
 
 #: Built-in scenarios (files in emt/scenarios/).
-BUILTIN = ("paper-sim", "paper-hil")
+BUILTIN = builtin_scenarios()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,28 +52,42 @@ class Scenario:
         The ``"group.field=value"`` overrides applied, in order.
     description : str
         One line from the file's ``[scenario]`` table.
+    kind : str
+        Device kind (:data:`emt.seam.DEVICE_MODULES`).
     """
 
     name: str
-    params: Params
+    params: Any
     notes: Mapping[str, str] = dataclasses.field(default_factory=dict)
     overrides: tuple[str, ...] = ()
     description: str = ""
+    kind: str = seam.DEFAULT_KIND
+
+    @property
+    def device(self) -> seam.Device:
+        """The device model behind the seam."""
+        return seam.device(self.kind)
 
     def with_overrides(self, overrides: Iterable[str]) -> Scenario:
         """A copy with more ``"group.field=value"`` overrides applied."""
         overrides = tuple(overrides)
-        params = apply_overrides(self.params, overrides)
+        params = apply_overrides(self.params, overrides, self.device.aliases)
         return dataclasses.replace(self, params=params,
                                    overrides=self.overrides + overrides)
 
     def meta(self) -> dict:
         """JSON-ready provenance (for file metadata)."""
-        return {"scenario": self.name, "overrides": list(self.overrides)}
+        out = {"scenario": self.name, "overrides": list(self.overrides)}
+        if self.kind != seam.DEFAULT_KIND:
+            out["device"] = self.kind
+        return out
 
 
-def parse_override(text: str) -> tuple[str, float]:
+def parse_override(text: str, params_type: type | None = None,
+                   aliases: Mapping = {}) -> tuple[str, float]:
     """``"group.field=value"`` -> ``("group.field", value)``.
+
+    ``params_type`` (a device's parameter dataclass; default the DFIG's) checks the key.
 
     Raises
     ------
@@ -75,11 +98,13 @@ def parse_override(text: str) -> tuple[str, float]:
     key = key.strip()
     if not sep or "." not in key:
         raise InputError(f"override {text!r} must look like group.field=value")
-    group, _, name = key.partition(".")
-    if group not in GROUP_CLASSES:
-        raise InputError(f"unknown parameter group {group!r} in override {text!r}")
-    if name not in field_names(group) and not (group == "rsc" and name == "kp"):
-        raise InputError(f"unknown parameter {key!r} in override {text!r}")
+    if params_type is None:
+        dfig = seam.device(seam.DEFAULT_KIND)
+        params_type, aliases = dfig.params_type, dfig.aliases
+    try:
+        parameters.resolve_key(params_type, key, aliases)
+    except InputError as exc:
+        raise InputError(f"{exc} in override {text!r}") from None
     try:
         number = float(value)
     except ValueError:
@@ -87,13 +112,12 @@ def parse_override(text: str) -> tuple[str, float]:
     return key, number
 
 
-def apply_overrides(params: Params, overrides: Iterable[str]) -> Params:
-    """Apply ``"group.field=value"`` strings in order (``rsc.kp`` sets ``kp_d`` and ``kp_q``)."""
+def apply_overrides(params, overrides: Iterable[str], aliases: Mapping = {}):
+    """Apply ``"group.field=value"`` strings in order (an alias such as the DFIG's
+    ``rsc.kp`` sets several fields)."""
     for text in overrides:
-        key, value = parse_override(text)
-        if key == "solver.decimate":
-            value = int(value) if value == int(value) else value
-        params = replace_field(params, key, value)
+        key, value = parse_override(text, type(params), aliases)
+        params = parameters.replace_field(params, key, value, aliases)
     return params
 
 
@@ -120,35 +144,13 @@ def _read_toml(name_or_path: str) -> tuple[str, dict]:
     return where, data
 
 
-def params_from_mapping(data: Mapping, where: str) -> Params:
-    """Build :class:`Params` from a parsed TOML mapping (unknown keys are errors)."""
-    groups = {}
-    for key, table in data.items():
-        if key in ("scenario", "notes"):
-            continue
-        if key not in GROUP_CLASSES:
-            raise InputError(f"{where}: unknown table [{key}] "
-                             f"(tables: {', '.join(GROUP_CLASSES)}, scenario, notes)")
-        if not isinstance(table, Mapping):
-            raise InputError(f"{where}: {key} must be a table")
-        valid = field_names(key)
-        for name, value in table.items():
-            if name not in valid:
-                raise InputError(f"{where}: unknown parameter {key}.{name}")
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"{where}: {key}.{name} must be a number, got {value!r}")
-        kwargs = {n: (float(v) if n != "decimate" else v) for n, v in table.items()}
-        groups[key] = GROUP_CLASSES[key](**kwargs)
-    return Params(**groups)
-
-
 def load_scenario(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
     """Load a built-in scenario or a TOML file and apply overrides.
 
     Parameters
     ----------
     name_or_path : str
-        ``"paper-sim"``, ``"paper-hil"`` or the path of a TOML file of the same structure.
+        A built-in name (:data:`BUILTIN`) or the path of a TOML file of the same structure.
     overrides : iterable of str
         ``"group.field=value"`` strings, applied in order.
 
@@ -159,13 +161,20 @@ def load_scenario(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
         non-physical value (the message names the parameter).
     """
     where, data = _read_toml(str(name_or_path))
-    params = params_from_mapping(data, where)
+    info = data.get("scenario", {})
+    if not isinstance(info, Mapping):
+        raise InputError(f"{where}: [scenario] must be a table")
+    kind = str(info.get("device", seam.DEFAULT_KIND))
+    try:
+        device = seam.device(kind)
+    except InputError as exc:
+        raise InputError(f"{where}: [scenario] device: {exc}") from None
+    params = parameters.params_from_mapping(device.params_type, data, where)
     notes = data.get("notes", {})
     if not isinstance(notes, Mapping) or not all(isinstance(v, str) for v in notes.values()):
         raise InputError(f"{where}: [notes] must hold strings")
-    info = data.get("scenario", {})
     name = info.get("name", where) if where in BUILTIN else where
     scenario = Scenario(name=name, params=params, notes=dict(notes),
-                        description=str(info.get("description", "")))
+                        description=str(info.get("description", "")), kind=kind)
     overrides = tuple(overrides)
     return scenario.with_overrides(overrides) if overrides else scenario

@@ -15,6 +15,7 @@ import sys
 
 import emt
 import sweep
+from apsam.app import models
 from apsam.assess import assess
 from apsam.io import write_response
 
@@ -31,7 +32,7 @@ def main(argv=None) -> int:
     if args.out:
         write_response(y, args.out)
         print(f"wrote {args.out}")
-    result = assess(y, emt.grid_impedance(sc))
+    result = assess(y, models.grid_impedance(sc))
     cp = result.critical_pole
     print(f"{len(y)} measured frequencies; verdict: "
           f"{'stable' if result.stable else 'unstable'}, {result.rhp_zeros} RHP zero(s)")

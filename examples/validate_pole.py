@@ -13,7 +13,7 @@ import argparse
 import sys
 
 import emt
-from apsam.validation import result_envelope, run_validation
+from apsam.app.validation import result_envelope, run_validation
 
 
 def main(argv=None) -> int:
@@ -29,7 +29,7 @@ def main(argv=None) -> int:
     print(f"ringdown  : {ring.real:.4f} {ring.imag:+.4f}j 1/s ({ring.branch})")
     print(f"eigenvalue: {eig.real:.4f} {eig.imag:+.4f}j 1/s")
     if args.plot:
-        from apsam.plots_validation import plot_phase_current
+        from apsam.app.plots_validation import plot_phase_current
 
         fig = plot_phase_current(res.t, res.i_a, envelope=result_envelope(res),
                                  window=res.ringdown.window, t_event=0.2)

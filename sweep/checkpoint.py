@@ -20,7 +20,7 @@ import json
 import os
 from pathlib import Path
 
-from apsam.errors import InputError
+from .errors import InputError
 
 FORMAT = "apsam-sweep-checkpoint"
 VERSION = 1

@@ -15,13 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from apsam.errors import InputError
-from apsam.response import FrequencyResponse
-
 from . import checkpoint as ckpt
+from .errors import InputError
 from .executor import execute
 from .injection import InjectionDesign, add_noise, assemble, design_sweep
 from .plan import FrequencyPlan, explicit_plan, make_plan, seed_plan
+from .result import SweepResult
 from .rig import Rig, as_rig
 
 
@@ -57,12 +56,12 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
               mirror: bool = True, multitone: bool = True, adaptive_step: bool = True,
               max_tones: int = 96, points_per_cycle: float = 40.0,
               overrides: Sequence[str] = (), checkpoint=None, resume: bool = False,
-              quiet: bool = True, in_process: bool | None = None) -> FrequencyResponse:
+              quiet: bool = True, in_process: bool | None = None) -> SweepResult:
     """Measure the MSD admittance of a device by a virtual frequency sweep.
 
     Parameters
     ----------
-    scenario_or_runner : Rig, ToyDevice, emt Scenario, or scenario name / TOML path
+    scenario_or_runner : Rig, emt Scenario, or scenario name / TOML path
         The device under test (see :func:`sweep.rig.as_rig`).
     plan : FrequencyPlan, "seed", str or sequence
         The frequencies (see :func:`resolve_plan`).
@@ -100,7 +99,7 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
 
     Returns
     -------
-    FrequencyResponse
+    SweepResult
         MSD admittance (S) at the plan's frequencies whose runs succeeded; ``meta`` lists
         the settings, the runs' steps and windows, and any failed frequencies.
     """
@@ -159,7 +158,7 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
                       f"{failed[0]['freq_hz']} Hz: {failed[0]['errors'][:1]})", stacklevel=2)
     meta = {
         "source": "apsam sweep",
-        **{k: v for k, v in rig.meta.items() if k != "toy_params"},
+        **rig.meta,
         "amplitude_pu": design.amplitude_pu,
         "settle_s": design.settle_s,
         "plan": fplan.to_meta(),
@@ -172,7 +171,4 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
         "ill_conditioned": ill,
         "failed": failed,
     }
-    if "toy_params" in rig.meta:
-        meta["toy_params"] = rig.meta["toy_params"]
-    return FrequencyResponse(fplan.freq_hz[ok], mat[ok], f1_hz=rig.f1_hz,
-                             kind="admittance", meta=meta)
+    return SweepResult(fplan.freq_hz[ok], mat[ok], f1_hz=rig.f1_hz, meta=meta)

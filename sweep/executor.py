@@ -23,8 +23,7 @@ import traceback
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 
-from apsam.errors import InputError
-
+from .errors import InputError
 from .injection import RunSpec, spectra_at, tone_phasors
 from .rig import Rig, check_run
 

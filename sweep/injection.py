@@ -14,7 +14,7 @@ with every entry taken from the FFT of the measured stationary-frame space vecto
 
 The same two runs give the model at the mirror frequency: the MSD vector at ``2 f1 - fp``
 is the swapped conjugate of the one at ``fp``, so ``Y(2 f1 - fp) = P conj(Y(fp)) P`` holds
-by construction (design.md; :func:`apsam.msd.mirror_matrix`).
+by construction (design.md; :func:`sweep.result.mirror_pair`).
 
 Fewer runs, same answer (each a switch of :class:`InjectionDesign`)
 ------------------------------------------------------------------------
@@ -54,10 +54,9 @@ from fractions import Fraction
 
 import numpy as np
 
-from apsam.errors import InputError
-from apsam.msd import mirror_matrix
-
+from .errors import InputError
 from .plan import FrequencyPlan, frac_gcd
+from .result import mirror_pair
 
 
 @dataclasses.dataclass(frozen=True)
@@ -581,7 +580,7 @@ def assemble(sd: SweepDesign, spectra: dict[int, tuple[np.ndarray, np.ndarray]])
         y = im @ np.linalg.inv(um)
         cond = np.linalg.cond(um)
         mirrored = np.array([sd.sources[k][3] for k in rows])
-        y[mirrored] = mirror_matrix(y[mirrored])
+        y[mirrored] = mirror_pair(y[mirrored])
         mat[rows] = y
         ok[rows] = True
         for k, c in zip(rows, cond, strict=True):

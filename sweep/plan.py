@@ -25,9 +25,10 @@ import math
 from collections.abc import Iterable
 from fractions import Fraction
 
-from apsam.errors import InputError
 from emt.freqs import parse_freqs_exact as parse_freqs
 from emt.freqs import to_fraction
+
+from .errors import InputError
 
 #: The seed plan as (start, stop, step) bands in Hz, both ends included. 1 Hz in (0, 100) Hz
 #: where the DFIG's sub- and super-synchronous modes live (the seed asks for "as dense as

@@ -1,5 +1,7 @@
 """The rig: a device under test behind an ideal source, as the sweep sees it.
 
+Any device behind ``emt``'s seam (:mod:`emt.seam`) is a rig through :func:`scenario_rig`.
+
 A :class:`Rig` bundles a *runner* (a picklable function with the signature of
 ``emt.simulate_device``: ``runner(device, t_end, *, dt, tones_hz, tone_phasors, t_record,
 decimate, op)`` returning an object with ``t``, ``v_ab``, ``i_ab``) with the device it runs
@@ -16,8 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from apsam.errors import InputError
-
 
 @dataclasses.dataclass(frozen=True)
 class Rig:
@@ -29,7 +29,7 @@ class Rig:
         ``runner(device, t_end, *, dt, tones_hz, tone_phasors, t_record, decimate, op)``;
         must be picklable (a module-level function) for the process pool and Dask.
     device : object
-        First argument of ``runner`` (an ``emt`` scenario, a :class:`sweep.toy.ToyDevice`).
+        First argument of ``runner`` (an ``emt`` scenario).
     f1_hz : float
         Fundamental frequency, Hz.
     v_base_v : float
@@ -75,114 +75,44 @@ class Rig:
                  tone_phasors=[1e-3 * self.v_base_v])
 
 
-def toy_rig(device=None, **meta) -> Rig:
-    """A :class:`Rig` around :mod:`sweep.toy` (default toy parameters if ``device`` is
-    None)."""
-    from .toy import make_toy, simulate_toy
+def scenario_rig(scenario, overrides: Sequence[str] = ()) -> Rig:
+    """A :class:`Rig` around any device behind the seam: a scenario name, TOML path or an
+    ``emt`` Scenario object, with ``group.field=value`` overrides.
 
-    dev = device if device is not None else make_toy()
-    p = dev.params
-    info = {"device": "toy", "toy_params": {k: (str(v) if isinstance(v, complex) else v)
-                                             for k, v in dataclasses.asdict(p).items()}}
-    info.update(meta)
-    return Rig(simulate_toy, dev, p.f1_hz, p.v_rated_v, p.dt_s, p.dt_max_s, p.settle_s,
-               None, info, TOY_STEP_CPU_S, TOY_TONE_CPU_S)
-
-
-#: CPU s per step of the toy (one tone) and per further tone: 0.5 us and 0.11 us, measured
-#: (min of 5 runs of 0.5 s at 20 us, 1 and 20 tones) on the project's 2-core machine.
-TOY_STEP_CPU_S = 5e-7
-TOY_TONE_CPU_S = 1.1e-7
-#: The same for ``emt.simulate_device`` (rotating-phasor tones): 0.28 us and 3 ns.
-EMT_STEP_CPU_S = 2.8e-7
-EMT_TONE_CPU_S = 3e-9
-
-
-#: Settling time of an EMT run before the FFT window, s. Measured on paper-sim, Krp = 0.15,
-#: against the linearised admittance: 0.5 s leaves 1.6e-3 of ||Y|| near f1 (injection
-#: transient of the slow loops), 1.0 s below 1e-3, 1.5 s 7e-5 (then the 1 % amplitude's
-#: nonlinearity dominates). Multitone runs need the 1.5 s: their transients add up.
-EMT_SETTLE_S = 1.5
-#: Largest RK4 step ``emt.simulate_device`` accepts, s (its documented limit).
-EMT_DT_MAX_S = 50e-6
-
-
-def emt_rig(scenario, overrides: Sequence[str] = ()) -> Rig:
-    """A :class:`Rig` around ``emt.simulate_device`` for a scenario (name, TOML path or an
-    ``emt`` Scenario object) with ``group.field=value`` overrides.
-
-    The rig reads only the scenario's fundamental (``machine.f_rated_hz``), rated voltage
-    (``machine.v_rated_v``, line-line rms, so the space-vector peak is ``v sqrt(2/3)``)
-    and solver step (``solver.dt_s``); the operating point is solved once here and handed
-    to every run. Nothing of the linearisation is used.
+    The rig reads only what the device's :meth:`emt.seam.Device.rig_info` says (f1, the
+    voltage base, steps, settling time, cost figures); the operating point is solved once
+    here and handed to every run. Nothing of the linearisation is used.
     """
     import emt
-    from emt.packing import bases
 
     if isinstance(scenario, (str, Path)):
         scenario = emt.load_scenario(str(scenario), overrides=tuple(overrides))
     elif overrides:
         scenario = scenario.with_overrides(overrides)
-    params = scenario.params
-    f1 = float(params.machine.f_rated_hz)
-    v_base = bases(params).v_peak
-    dt = float(params.solver.dt_s)
+    info = emt.rig_info(scenario)
     op = emt.operating_point(scenario)
-    meta = {"device": "emt", **scenario.meta()}
-    # adaptive steps go up to emt's documented limit; on the paper scenarios the seed-plan
-    # error did not change between 20 and 50 us (it is set by the settling transient and the
-    # tones' nonlinearity, see EMT_SETTLE_S)
-    return Rig(emt.simulate_device, scenario, f1, v_base, dt, max(dt, EMT_DT_MAX_S),
-               EMT_SETTLE_S, op, meta, EMT_STEP_CPU_S, EMT_TONE_CPU_S)
+    meta = {"device": scenario.kind if scenario.kind != "dfig" else "emt", **scenario.meta()}
+    return Rig(emt.simulate_device, scenario, info.f1_hz, info.v_base_v, info.dt_s,
+               info.dt_max_s, info.settle_s, op, meta, info.step_cpu_s, info.tone_cpu_s)
 
 
-#: Scenario name of the sweep's own toy device (:mod:`sweep.toy`), overrides ``toy.field=v``.
-TOY_SCENARIO = "toy"
+def toy_rig(device=None) -> Rig:
+    """The rig of the sweep tests' exact toy (:mod:`emt.devices.toy`), default parameters or
+    those of a ``ToyDevice`` / ``ToyParams`` (a scenario of kind ``toy``, through the seam)."""
+    from emt.devices.toy.model import ToyScenarioParams
+    from emt.scenario import Scenario
 
-
-def toy_from_overrides(overrides: Sequence[str] = ()) -> Rig:
-    """The toy rig with ``toy.field=value`` overrides of :class:`sweep.toy.ToyParams`.
-
-    Raises
-    ------
-    InputError
-        On a malformed override, an unknown field or a non-numeric value.
-    """
-    from .toy import ToyParams, make_toy
-
-    fields = {f.name: f for f in dataclasses.fields(ToyParams)}
-    changes = {}
-    for item in overrides:
-        key, sep, value = str(item).partition("=")
-        group, dot, name = key.strip().partition(".")
-        if not sep or not dot or group != "toy":
-            raise InputError(f"--set {item!r}: expected toy.field=value for the toy scenario")
-        if name not in fields:
-            raise InputError(f"--set {item!r}: the toy has no parameter {name!r}")
-        try:
-            num = complex(value) if name == "i_ref_a" else float(value)
-        except ValueError:
-            raise InputError(f"--set {item!r}: {value!r} is not a number") from None
-        changes[name] = num
-    try:
-        params = ToyParams(**changes)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"toy parameters: {exc}") from None
-    return toy_rig(make_toy(params), scenario=TOY_SCENARIO, overrides=list(overrides))
+    params = getattr(device, "params", device)
+    sc = Scenario(name="toy", params=ToyScenarioParams(*(() if params is None else (params,))),
+                  kind="toy")
+    return scenario_rig(sc)
 
 
 def as_rig(obj, overrides: Sequence[str] = ()) -> Rig:
-    """A :class:`Rig` from a Rig, a toy device, ``"toy"``, an ``emt`` scenario or a
-    scenario name / TOML path."""
-    from .toy import ToyDevice
-
+    """A :class:`Rig` from a Rig, an ``emt`` scenario or a scenario name / TOML path."""
     if isinstance(obj, Rig):
         return obj
-    if isinstance(obj, ToyDevice):
-        return toy_rig(obj)
-    if isinstance(obj, str) and obj == TOY_SCENARIO:
-        return toy_from_overrides(overrides)
-    return emt_rig(obj, overrides)
+    return scenario_rig(obj, overrides)
 
 
 def check_run(result, n_min: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -2,7 +2,7 @@
 
 import pytest
 
-from apsam.cli import build_parser
+from apsam.app.cli import build_parser
 
 
 @pytest.mark.parametrize("value", ["-2e-3", "-1E+3", "-0.5", "-.5", "-7"])

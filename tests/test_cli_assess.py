@@ -1,10 +1,10 @@
-"""``apsam assess`` (apsam.cli_assess): the command-line contract.
+"""``apsam assess`` (apsam.app.cli_assess): the command-line contract.
 
 * the bundled example is checked against its exact zeros, re-derived here from the same
   synthetic construction (examples/make_example_data.py), never from assess's output;
 * JSON keys of the contract are present; exit 0 for any verdict (an exact unstable case too);
 * every bad-input case exits 2 with ONE line on stderr and no traceback, in-process through
-  ``apsam.cli.main`` and once more through ``python3 -m apsam.cli``;
+  ``apsam.app.cli.main`` and once more through ``python3 -m apsam.app.cli``;
 * ``--plot DIR`` writes the figures and refuses to overwrite them without ``--force``.
 """
 
@@ -13,7 +13,6 @@ import json
 import os
 import subprocess
 import sys
-import types
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +20,9 @@ import pytest
 
 import apsam
 from apsam import synthetic
-from apsam.cli import main
-from apsam.cli_assess import example_path
+from apsam.app import models
+from apsam.app.cli import main
+from apsam.app.cli_assess import example_path
 from apsam.grid import SeriesRLC
 from apsam.io import csv_columns, read_response, write_csv, write_npz
 
@@ -53,7 +53,7 @@ def example():
 
 
 def run(argv, capsys):
-    """``apsam.cli.main(argv)`` -> (exit status, stdout, stderr); argparse exits included."""
+    """``apsam.app.cli.main(argv)`` -> (exit status, stdout, stderr); argparse exits included."""
     try:
         code = main(argv)
     except SystemExit as exc:
@@ -198,47 +198,15 @@ def test_sorting_warning_reaches_the_output(tmp_path, capsys):
     assert any("sorted" in w for w in res["warnings"])
 
 
-def test_scenario_grid_through_emt(monkeypatch, capsys):
-    fake = types.ModuleType("emt")
-    calls = []
-
-    def load_scenario(name, sets):
-        calls.append((name, sets))
-        return {"name": name}
-
-    fake.load_scenario = load_scenario
-    fake.grid_impedance = lambda scenario: SeriesRLC(0.05, 2e-3)
-    monkeypatch.setitem(sys.modules, "emt", fake)
-    # the stand-in is the whole emt: its ratings module (loaded by an earlier test, or not)
-    # is not there either
-    monkeypatch.setitem(sys.modules, "emt.ratings", None)
-    a = run_json(["assess", "example", "--scenario", "paper-sim", "--set", "grid.l=1"], capsys)
-    assert calls == [("paper-sim", ["grid.l=1"])]
-    b = run_json(["assess", "example"], capsys)
-    assert a["rhp_zeros"] == b["rhp_zeros"] and a["critical_pole"] == b["critical_pole"]
-    # tuples (r, l, c) are accepted too; a negative C from a scenario is refused
-    fake.grid_impedance = lambda scenario: (0.05, 2e-3, -1e-3)
-    code, _, err = run(["assess", "example", "--scenario", "x"], capsys)
-    assert code == 2 and "capacitance" in err
-
-
 def test_scenario_grid_from_the_real_emt(capsys):
-    emt = pytest.importorskip("emt")
-    if not hasattr(emt, "grid_impedance") or not hasattr(emt, "load_scenario"):
-        pytest.skip("emt has no grid_impedance/load_scenario yet")
-    grid = emt.grid_impedance(emt.load_scenario("paper-sim", []))
+    import emt
+
+    grid = models.grid_impedance(emt.load_scenario("paper-sim", []))
     res = run_json(["assess", "example", "--scenario", "paper-sim"], capsys)
     assert res["grid"].startswith(grid.describe())
     code, _, err = run(["assess", "example", "--scenario", "paper-sim", "--set", "x.y=1"],
                        capsys)
     assert code == 2 and err.count("\n") == 1
-
-
-def test_scenario_without_emt(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "emt", types.ModuleType("emt"))  # no load_scenario
-    code, out, err = run(["assess", "example", "--scenario", "paper-sim"], capsys)
-    assert code == 2 and out == ""
-    assert "needs the emt package" in err and err.count("\n") == 1
 
 
 # -- --plot -----------------------------------------------------------------------------------
@@ -351,7 +319,7 @@ SUBPROCESS_CASES = [b for b in BAD if b[3]]
 def test_bad_input_subprocess(tmp_path, make, expect):
     env = {**os.environ,
            "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    proc = subprocess.run([sys.executable, "-m", "apsam.cli", "assess", *make(tmp_path)],
+    proc = subprocess.run([sys.executable, "-m", "apsam.app.cli", "assess", *make(tmp_path)],
                           capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
     assert proc.returncode == 2
     assert proc.stdout == ""
@@ -362,7 +330,7 @@ def test_bad_input_subprocess(tmp_path, make, expect):
 def test_subprocess_example_json(tmp_path):
     env = {**os.environ,
            "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    proc = subprocess.run([sys.executable, "-m", "apsam.cli", "assess", "example", "--json"],
+    proc = subprocess.run([sys.executable, "-m", "apsam.app.cli", "assess", "example", "--json"],
                           capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
     assert proc.returncode == 0, proc.stderr
     res = json.loads(proc.stdout)  # exactly one JSON object on stdout

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from apsam import frames, synthetic
-from apsam.cli import main
+from apsam.app.cli import main
 from apsam.io import read_response
 
 F1 = 50.0

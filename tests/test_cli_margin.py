@@ -12,7 +12,7 @@ import pytest
 from scipy.optimize import brentq
 
 from apsam import synthetic as sy
-from apsam.cli import main
+from apsam.app.cli import main
 from apsam.io import write_csv
 
 F1 = 50.0

@@ -80,7 +80,7 @@ def test_both_axes_in_one_interval_are_ordered_by_the_chord(below):
 
 def test_crossings_objects_carry_levels_and_intervals():
     f, d = circle(1.3)
-    cs = cr.crossings(f, d)
+    cs = idta.crossings(f, d)
     assert [c.type for c in cs] == [1, 2, 3, 4, 1, 2]
     assert [c.level for c in cs] == [1, 2, 3, 4, 5, 6]
     for c in cs:

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import emt
-from apsam.cli import main
+from apsam.app import models
+from apsam.app.cli import main
 from apsam.io import read_csv
 
 
@@ -38,7 +39,7 @@ def test_admittance_csv(tmp_path, capsys):
     assert main(args) == 0
     resp = read_csv(out)
     np.testing.assert_array_equal(resp.freq_hz, [-300.0, 5.0, 55.5])
-    ref = emt.device_admittance(emt.load_scenario("paper-sim"), resp.freq_hz)
+    ref = models.device_admittance(emt.load_scenario("paper-sim"), resp.freq_hz)
     np.testing.assert_allclose(resp.matrix, ref.matrix, rtol=1e-15)  # 17 digits in CSV
     assert main(args) == 2  # exists, no --force
     assert "exists" in capsys.readouterr().err

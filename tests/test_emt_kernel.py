@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 import emt
-from apsam.errors import InputError
-from emt import kernel
-from emt import model as m
-from emt.equilibrium import phasor_solution, scaled_rhs
-from emt.events import ParameterStep, VoltageDip, event_table, parse_event
-from emt.packing import bases, state_scales
+from emt.devices.dfig import kernel
+from emt.devices.dfig import model as m
+from emt.devices.dfig.equilibrium import phasor_solution, scaled_rhs
+from emt.devices.dfig.events import ParameterStep, VoltageDip, event_table, parse_event
+from emt.devices.dfig.packing import bases, state_scales
+from emt.errors import InputError
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -48,7 +48,7 @@ def test_operating_point_residual_and_power(name, request):
     # the bus is the frame's reference: real voltage
     assert op.v_bus.imag == 0.0
     # power flow across the network: P_terminal - P_bus = R |i|^2 (lossless C, L)
-    r, _, _ = emt.packing.network_rlc(sc.params)
+    r, _, _ = emt.devices.dfig.packing.network_rlc(sc.params)
     i_g = -op.i_terminal
     p_bus = 1.5 * (op.v_bus * np.conj(i_g)).real
     assert op.p_w - p_bus == pytest.approx(1.5 * r * abs(i_g) ** 2, rel=1e-8)
@@ -154,7 +154,7 @@ SCRIPT = textwrap.dedent("""
                        decimate=1)
     dev = emt.simulate_device(sc, 2e-3, dt=2e-5, tones_hz=[30.0, -70.0],
                               tone_phasors=[5.0, 3j])
-    x = np.column_stack([res.channels[n] for n in emt.model.STATE_NAMES])
+    x = np.column_stack([res.channels[n] for n in emt.devices.dfig.model.STATE_NAMES])
     np.savez(sys.argv[1], x=x, i=dev.i_ab)
 """)
 

@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 import emt
+from apsam.app import models
+from apsam.app.models import admittance_msd_at
 from apsam.determinant import det2
-from emt import model as m
-from emt.linearize import admittance_msd_at, device_state_space
-from emt.packing import bases
+from emt.devices.dfig import model as m
+from emt.devices.dfig.packing import bases
+from emt.linearize import device_state_space
 
 
 @pytest.fixture(scope="module", params=["paper-sim", "paper-hil"])
@@ -35,7 +37,7 @@ def test_admittance_matches_small_signal_runs(case):
     def bin_(f):
         return np.mean(i * np.exp(-2j * np.pi * f * t))
 
-    y = emt.device_admittance(sc, tones, op=op).matrix
+    y = models.device_admittance(sc, tones, op=op).matrix
     for k, fp in enumerate(tones):
         y11 = bin_(fp) / amp[k]
         y21 = np.conj(bin_(2 * f1 - fp)) / amp[k]
@@ -53,7 +55,7 @@ def test_eigenvalues_are_zeros_of_return_difference(case):
     w1 = 2 * np.pi * f1
     eig = emt.closed_loop_eigen(sc, op)
     ss = device_state_space(sc, op)
-    grid = emt.grid_impedance(sc)
+    grid = models.grid_impedance(sc)
 
     def d_at(s):
         return det2(np.eye(2) + grid.impedance_at(s, f1) @ admittance_msd_at(ss, s, f1))
@@ -74,9 +76,9 @@ def test_admittance_meta_and_mirror_symmetry(case):
     sc, op = case
     f = np.array([-20.0, 13.5, 60.0])
     # mirrors 120, 86.5, 40 Hz: sorted decreasing, so flip to compare
-    resp = emt.device_admittance(sc, f, op=op)
+    resp = models.device_admittance(sc, f, op=op)
     assert resp.kind == "admittance" and resp.meta["scenario"] == sc.name
-    mirror = emt.device_admittance(sc, (2 * 50.0 - f)[::-1], op=op).matrix[::-1]
+    mirror = models.device_admittance(sc, (2 * 50.0 - f)[::-1], op=op).matrix[::-1]
     # a real three-phase system: Y(2 f1 - fp) = P conj(Y(fp)) P (apsam.msd)
     np.testing.assert_allclose(mirror, np.conj(resp.matrix)[:, ::-1, ::-1], rtol=1e-9,
                                atol=1e-12)
@@ -137,7 +139,7 @@ def test_high_frequency_asymptote(case):
     ls, lr, lm, lc = (p[k] for k in (m.P_LS, m.P_LR, m.P_LM, m.P_LC))
     inv_l = 1.0 / (ls - lm**2 / lr) + 1.0 / lc
     f = np.array([-5000.0, 5000.0])
-    y = emt.device_admittance(sc, f, op=op).matrix
+    y = models.device_admittance(sc, f, op=op).matrix
     ratio = y[:, 0, 0] * 2j * np.pi * f / inv_l
     # 3 %: resistances and proportional gains (series-resistance-like, <= 0.2 ohm) against
     # reactances of ~10 ohm at 5 kHz; the mirror coupling (PLL, controllers) fades likewise

@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from apsam.errors import InputError
 from emt import list_scenarios, load_scenario
+from emt.devices.dfig.params import GSC, Grid, Machine, Params, describe_fields
+from emt.errors import InputError
 from emt.freqs import parse_freqs
-from emt.params import GSC, Grid, Machine, Params, describe_fields
 
 
 def test_every_field_documented():
@@ -33,7 +33,9 @@ def test_step_limits():
 
 
 def test_builtin_scenarios_load_with_notes():
-    assert set(list_scenarios()) == {"paper-sim", "paper-hil"}
+    assert {"paper-sim", "paper-hil", "toy"} <= set(list_scenarios())
+    for name in list_scenarios():  # every built-in file loads, whatever its device
+        assert load_scenario(name).name == name
     sim = load_scenario("paper-sim")
     hil = load_scenario("paper-hil")
     # seed tab_2 / tab_3 values as transcribed in the scenario files

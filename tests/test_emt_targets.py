@@ -7,7 +7,7 @@ checks the verdicts and the frequency bands the issue states, not our own number
 import pytest
 
 import emt
-from emt.linearize import linearize_report
+from apsam.app.models import linearize_report
 
 
 @pytest.mark.parametrize(("krp", "stable"), [(0.2, True), (0.15, True), (0.1, False)])

@@ -72,7 +72,7 @@ def test_validate_pole(tmp_path):
     fig = tmp_path / "td.png"
     out = run("validate_pole.py", "--plot", str(fig), cwd=tmp_path)
     assert fig.is_file()
-    # ringdown fit vs eigenvalue: 0.05 1/s (a 2.7 s window; see apsam.validation)
+    # ringdown fit vs eigenvalue: 0.05 1/s (a 2.7 s window; see apsam.app.validation)
     assert abs(poles(out, "ringdown").real - poles(out, "eigenvalue").real) < 0.05
 
 

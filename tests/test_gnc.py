@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from apsam import gnc as g
 from apsam import synthetic as sy
+from apsam.app import models
 from apsam.assess import assess, axis_pole_alphas
 from apsam.grid import SeriesRLC
 
@@ -191,9 +192,9 @@ def test_emt_series_compensated_gnc_agrees_with_eigenvalues(cs):
     emt = pytest.importorskip("emt")
     sc = emt.load_scenario("paper-hil", [f"grid.cs={cs}"])
     f = seed_like_plan()
-    grid = emt.grid_impedance(sc)
+    grid = models.grid_impedance(sc)
     f = f[np.abs(f - 2 * F1) > 1e-9]
-    y = emt.device_admittance(sc, f)
+    y = models.device_admittance(sc, f)
     ev = np.asarray(emt.closed_loop_eigen(sc).eigenvalues)
     truth = int(np.sum(ev.real > 0))  # each dq eigenvalue is one MSD zero (design.md item 5)
     poles = grid.axis_poles_hz(F1)

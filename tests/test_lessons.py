@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from apsam import idta, lessons, synthetic
-from apsam.crossings import crossings
+from apsam import idta, synthetic
+from apsam.app import lessons
+from apsam.idta import crossings
 from apsam.msd import dq_to_msd
 
 
 def test_import_loads_no_simulator():
-    code = ("import sys, apsam.lessons; "
+    code = ("import sys, apsam.app.lessons; "
             "print(sorted(m for m in ('emt', 'sweep', 'numba') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import emt
-from apsam.cli import main
-from apsam.errors import InputError
+from apsam.app.cli import main
+from emt.devices.dfig.simulation import channel_names, dc_energy_error, simulate, simulate_stream
+from emt.errors import InputError
 from emt.recording import (
     MemorySink,
     NullSink,
@@ -18,7 +19,6 @@ from emt.recording import (
     read_meta,
     read_waveforms,
 )
-from emt.simulation import channel_names, dc_energy_error, simulate, simulate_stream
 
 EVENTS = ["rsc.kp=0.1@0.05", emt.VoltageDip(0.1, 0.08, 0.09)]
 PLOTTED = ["i_a", "p_w", "q_var", "v_dc", "f_pll_hz"]
@@ -47,8 +47,8 @@ def test_chunked_run_is_the_one_piece_run_bit_for_bit(case):
     # order differs: 1e-12 of the error's scale, which is O(1e-7) here)
     assert s.dc_energy_error == pytest.approx(ref.dc_energy_error, rel=1e-6, abs=1e-15)
     # ... and dc_energy_error itself, recomputed on the full record
-    x = np.column_stack([ref.channels[n] for n in emt.model.STATE_NAMES])
-    aux = np.column_stack([ref.channels[n] for n in emt.model.AUX_NAMES])
+    x = np.column_stack([ref.channels[n] for n in emt.devices.dfig.model.STATE_NAMES])
+    aux = np.column_stack([ref.channels[n] for n in emt.devices.dfig.model.AUX_NAMES])
     assert dc_energy_error(ref.t, x, aux, sc.params.dclink.c_f) == \
         pytest.approx(s.dc_energy_error, rel=1e-6)
 
@@ -185,7 +185,7 @@ def test_interrupted_cli_run_leaves_a_readable_record(tmp_path):
     import time
 
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "apsam.cli", "simulate", "--scenario",
+    proc = subprocess.Popen([sys.executable, "-m", "apsam.app.cli", "simulate", "--scenario",
                              "paper-sim", "--t-end", "600", "--memory-mb", "1", "--record",
                              "i_a,v_dc", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apsam.errors import InputError
 from emt import modal
+from emt.errors import InputError
 
 TWO_PI = 2.0 * np.pi
 F_345 = 345.0 / TWO_PI  # the seed's ~55 Hz critical mode, Hz

@@ -72,7 +72,7 @@ def test_outputs_stripped(path):
 @pytest.mark.parametrize("path", LESSONS, ids=lambda p: p.stem)
 def test_no_files_outside_the_repository(path):
     # the only outside file a lesson may read is the seed tables, through
-    # apsam.lessons.seed_table (which prints a skip message when they are absent)
+    # apsam.app.lessons.seed_table (which prints a skip message when they are absent)
     nb = nbformat.read(path, as_version=4)
     code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
     assert not re.search(r"open\(|read_text|read_response|np\.load|Path\(", code)

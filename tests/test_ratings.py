@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import emt
-from apsam.cli import main
-from apsam.errors import InputError
+from apsam.app.cli import main
 from apsam.io import read_response
-from emt import model as m
-from emt.packing import bases, pack
-from emt.ratings import Ratings, check_operating_point, operating_checks, run_warnings
+from emt.devices.dfig import model as m
+from emt.devices.dfig.packing import bases, pack
+from emt.devices.dfig.ratings import Ratings, check_operating_point, operating_checks, run_warnings
+from emt.errors import InputError
 
 #: The issue's three mistyped setpoints and the named warning each must give.
 BAD = [("operating.p_pu=5", "stator_current"), ("operating.speed_pu=2.5", "speed_range"),

@@ -1,4 +1,4 @@
-"""Tests of ``apsam reproduce`` (apsam.reproduce, apsam.report, apsam.cli_reproduce).
+"""Tests of ``apsam reproduce`` (apsam.app.reproduce, apsam.app.report, apsam.app.cli_reproduce).
 
 One ``--quick --workers 2`` run (about a minute) is shared by the end-to-end tests. The
 references are independent of the code under test: the eigenvalues of the linearised EMT
@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 import emt
-from apsam.cli import main
-from apsam.report import render
-from apsam.reproduce import (
+from apsam.app.cli import main
+from apsam.app.report import render
+from apsam.app.reproduce import (
     branch_of,
     find_seed_tables,
     load_seed_tables,

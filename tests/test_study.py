@@ -1,4 +1,4 @@
-"""Parameter studies (sweep.study, ``apsam study``): grid parsing, local vs Dask, resume,
+"""Parameter studies (apsam.app.study, ``apsam study``): grid parsing, local vs Dask, resume,
 failed points, the stability-map figures, and one EMT study against the eigenvalues.
 
 Toy studies use the toy device (its own parameters as grid axes) on a fixed series R-L-C
@@ -15,9 +15,13 @@ import warnings
 import numpy as np
 import pytest
 
-from apsam.errors import InputError
-from sweep import study
-from sweep.study import grid_points, parse_grid_param, run_study, without_timing
+import apsam.errors
+import emt.errors
+from apsam.app import study
+from apsam.app.study import grid_points, parse_grid_param, run_study, without_timing
+
+#: what the application passes on from the user: its own errors and the models'
+InputError = (apsam.errors.InputError, emt.errors.InputError)
 
 #: The toy on a grid with a lightly damped critical zero (see tests/test_sweep_adaptive.py).
 TOY_SETTINGS = {"grid": [0.05, 5e-3, 2e-3]}
@@ -94,7 +98,7 @@ def test_stability_maps_take_an_axis():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sweep.study_plots import map_data, plot_frequency_map, plot_sigma_map
+    from apsam.plots_study import map_data, plot_frequency_map, plot_sigma_map
 
     axes = [("a.x", ("1", "2", "3")), ("b.y", ("1", "2", "3"))]
     recs = []
@@ -115,7 +119,7 @@ def test_stability_maps_take_an_axis():
 
 def test_emt_study_cli_with_truth(tmp_path, capsys):
     import emt
-    from apsam.cli import main
+    from apsam.app.cli import main
 
     out = tmp_path / "st"
     with warnings.catch_warnings():

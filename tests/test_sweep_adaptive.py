@@ -1,4 +1,4 @@
-"""Adaptive sweep (sweep.adaptive) on the toy device (exact) and on the EMT model.
+"""Adaptive sweep (apsam.app.adaptive) on the toy device (exact) and on the EMT model.
 
 Independent references:
 
@@ -19,13 +19,13 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+from apsam.app.adaptive import adaptive_sweep, refinement_points
 from apsam.grid import SeriesRLC
 from apsam.io import read_response
-from apsam.synthetic import determinant_at
+from apsam.synthetic import admittance_msd, determinant_at
+from emt.devices.toy.model import make_toy, simulate_toy
 from sweep import toy_rig
-from sweep.adaptive import adaptive_sweep, refinement_points
 from sweep.rig import Rig
-from sweep.toy import make_toy, simulate_toy
 
 DEV = make_toy()
 #: Toy grids with a lightly damped critical zero: unstable (sigma ~ +3.3 1/s near 64.8 Hz)
@@ -81,7 +81,7 @@ def test_toy_converges_to_the_exact_critical_zero(grid):
     assert last["stable"] == (z.real < 0)
     # every point (measured or mirrored) against the exact admittance: the toy sweep's own
     # accuracy (tests/test_sweep_toy.py) is 1e-6 of ||Y|| per element; allow 1e-5
-    ref = DEV.admittance(y.freq_hz)
+    ref = admittance_msd(DEV.ss, y.freq_hz, DEV.f1_hz)
     scale = np.max(np.abs(ref), axis=(1, 2))
     assert np.max(np.abs(y.matrix - ref).max(axis=(1, 2)) / scale) < 1e-5
 
@@ -141,7 +141,7 @@ def test_refinement_points_halve_the_local_spacing_and_skip_measured():
 
 def test_emt_cli_adaptive_matches_the_eigenvalue(tmp_path):
     import emt
-    from apsam.cli import main
+    from apsam.app.cli import main
 
     out = tmp_path / "y.csv"
     with warnings.catch_warnings():
@@ -172,7 +172,7 @@ def test_emt_cli_adaptive_matches_the_eigenvalue(tmp_path):
                                   ["--adaptive", "--plan", "seed"],
                                   ["--adaptive", "--freqs", "1,2,3"]])
 def test_cli_adaptive_options_checked(tmp_path, argv, capsys):
-    from apsam.cli import main
+    from apsam.app.cli import main
 
     rc = main(["sweep", "--scenario", "toy", *argv, "--out", str(tmp_path / "y.csv")])
     assert rc == 2

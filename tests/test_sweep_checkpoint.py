@@ -6,12 +6,13 @@ import json
 import numpy as np
 import pytest
 
-from apsam.cli import main
+from apsam.app.cli import main
 from apsam.io import read_response
+from apsam.synthetic import admittance_msd
+from emt.devices.toy.model import make_toy, simulate_toy
 from sweep import run_sweep, toy_rig
 from sweep.checkpoint import load, partial_path
 from sweep.plan import explicit_plan
-from sweep.toy import make_toy, simulate_toy
 
 DEV = make_toy()
 PLAN = explicit_plan("-200,3,20,61,140,300", 50)
@@ -118,7 +119,7 @@ def test_cli_toy_sweep_and_outputs(tmp_path, capsys):
                "--out", str(out), "--workers", "1"])
     assert rc == 0
     r = read_response(out)
-    y = DEV.admittance(r.freq_hz)
+    y = admittance_msd(DEV.ss, r.freq_hz, DEV.f1_hz)
     # RK4 at <= 200 us and 40 steps per period of the highest tone (see test_sweep_toy)
     assert np.abs(r.matrix - y).max() <= 1e-4 * np.abs(y).max()
     assert r.meta["scenario"] == "toy" and r.meta["amplitude_pu"] == 0.01

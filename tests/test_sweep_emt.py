@@ -14,7 +14,8 @@ emt = pytest.importorskip("emt")
 if not hasattr(emt, "simulate_device"):
     pytest.skip("emt.simulate_device not available", allow_module_level=True)
 
-from sweep import emt_rig, run_sweep  # noqa: E402
+from apsam.app import models  # noqa: E402
+from sweep import run_sweep, scenario_rig  # noqa: E402
 from sweep.plan import explicit_plan  # noqa: E402
 
 # both sides of f1, near the critical band (~56 Hz), and far out
@@ -23,11 +24,11 @@ PLAN = explicit_plan("-600,-95,8,44,56,62,140,800", 50)
 
 @pytest.fixture(scope="module")
 def rig():
-    return emt_rig("paper-sim", ["rsc.kp=0.15"])
+    return scenario_rig("paper-sim", ["rsc.kp=0.15"])
 
 
 def _rel(resp, rig):
-    y = emt.device_admittance(rig.device, resp.freq_hz).matrix
+    y = models.device_admittance(rig.device, resp.freq_hz).matrix
     return np.abs(resp.matrix - y).max(axis=(1, 2)) / np.linalg.norm(y, 2, axis=(1, 2))
 
 
@@ -61,7 +62,7 @@ def test_emt_plain_single_tone_within_half_percent_and_agrees(rig):
 
 
 def test_cli_emt_sweep_writes_csv_with_metadata(tmp_path, rig):
-    from apsam.cli import main
+    from apsam.app.cli import main
     from apsam.io import read_response
 
     out = tmp_path / "y.csv"

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from apsam.cli import main
+from apsam.app.cli import main
 from apsam.io import read_response
 from sweep import run_sweep, toy_rig
 from sweep.plan import explicit_plan

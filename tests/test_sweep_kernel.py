@@ -1,6 +1,6 @@
 """The sweep kernel's rotating tone phasors against the direct cos/sin source.
 
-Reference: an RK4 loop written here in Python around :func:`emt.model.rhs_device`, whose
+Reference: an RK4 loop written here in Python around the DFIG's ``rhs_device``, whose
 source evaluates every tone as ``a exp(j w t)`` with a cos and a sin at each stage time (the
 formulation the kernel had before it rotated phasors). The kernel must agree with it to
 round-off: the rotations drift by ~1e-16 per multiply and are re-evaluated exactly every
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import emt
-from emt import kernel
-from emt import model as m
-from emt.packing import state_scales
+from emt.devices.dfig import kernel
+from emt.devices.dfig import model as m
+from emt.devices.dfig.packing import state_scales
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_rotating_phasors_equal_direct_tones(dev):
     p = np.ascontiguousarray(op.p_device, dtype=float)
     # 20 tones over the seed's range, both signs, phases of every quadrant; 0.02 pu each
     f = np.linspace(-980.0, 1000.0, 20) + 0.25
-    a = 0.02 * emt.packing.bases(sc.params).v_peak * np.exp(1j * np.arange(20) * 2.1)
+    a = 0.02 * emt.devices.dfig.packing.bases(sc.params).v_peak * np.exp(1j * np.arange(20) * 2.1)
     tones = np.column_stack([f, a.real, a.imag])
     dt = 20e-6
     n = 2 * kernel.RENORM_STEPS + 123  # two exact re-evaluations inside the run

@@ -5,7 +5,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from apsam.errors import InputError
+from emt.errors import InputError
 from sweep.injection import (
     InjectionDesign,
     _pack_ints,

@@ -18,9 +18,10 @@ import math
 import numpy as np
 import pytest
 
+from apsam.synthetic import admittance_msd
+from emt.devices.toy.model import ToyParams, make_toy, simulate_toy
 from sweep import run_sweep, toy_rig
 from sweep.plan import explicit_plan
-from sweep.toy import ToyParams, make_toy, simulate_toy
 
 DEV = make_toy()
 RIG = toy_rig(DEV)
@@ -37,7 +38,7 @@ def _bound(h_s, f_max_hz):
 
 
 def _rel_err(resp):
-    y = DEV.admittance(resp.freq_hz)
+    y = admittance_msd(DEV.ss, resp.freq_hz, DEV.f1_hz)
     return np.abs(resp.matrix - y).max(axis=(1, 2)) / np.linalg.norm(y, 2, axis=(1, 2))
 
 
@@ -116,8 +117,9 @@ def _mirroring_probe(device, t_end, **kw):
     the perturbation: the measured MSD voltage vectors of the two injections are then
     nearly parallel."""
     run = simulate_toy(device, t_end, **kw)
-    fund = device.v0 * np.exp(2j * np.pi * device.f1_hz * run.t)
-    image = np.exp(4j * np.pi * device.f1_hz * run.t) * np.conj(run.v_ab - fund)
+    toy = kw["op"]  # the rig's operating point: the ToyDevice
+    fund = toy.v0 * np.exp(2j * np.pi * toy.f1_hz * run.t)
+    image = np.exp(4j * np.pi * toy.f1_hz * run.t) * np.conj(run.v_ab - fund)
     return dataclasses.replace(run, v_ab=run.v_ab + (1 - 1e-4) * image)
 
 
@@ -138,6 +140,6 @@ def test_frequency_coupled_toy_nonlinear_multitone_still_accurate():
     plan = explicit_plan("1,2,3,4,5,6,7,8", 50)
     single = run_sweep(rig, plan, workers=1, multitone=False)
     multi = run_sweep(rig, plan, workers=1)
-    e_single = np.abs(single.matrix - dev.admittance(single.freq_hz)).max()
-    e_multi = np.abs(multi.matrix - dev.admittance(multi.freq_hz)).max()
+    e_single = np.abs(single.matrix - admittance_msd(dev.ss, single.freq_hz, dev.f1_hz)).max()
+    e_multi = np.abs(multi.matrix - admittance_msd(dev.ss, multi.freq_hz, dev.f1_hz)).max()
     assert e_multi <= 2 * e_single + 1e-6 * np.abs(single.matrix).max()

@@ -1,4 +1,4 @@
-"""``apsam validate`` and :mod:`apsam.validation`: event studies against the linearisation.
+"""``apsam validate`` and :mod:`apsam.app.validation`: event studies against the linearisation.
 
 References, all independent of the code under test:
 
@@ -17,9 +17,13 @@ import math
 import numpy as np
 import pytest
 
-from apsam import validation as val
-from apsam.cli import main
-from apsam.errors import InputError
+import apsam.errors
+import emt.errors
+from apsam.app import validation as val
+from apsam.app.cli import main
+
+#: what the application passes on from the user: its own errors and the models'
+InputError = (apsam.errors.InputError, emt.errors.InputError)
 
 emt = pytest.importorskip("emt")
 modal = pytest.importorskip("emt.modal")
@@ -282,7 +286,7 @@ def test_cli_json_contract_and_plots(tmp_path, capsys):
 def test_plot_functions_return_figures():
     from matplotlib.figure import Figure
 
-    from apsam import plots_validation as pv
+    from apsam.app import plots_validation as pv
 
     t = np.linspace(0, 1, 200)
     fig = pv.plot_phase_current(t, np.sin(t), envelope=(t, 1 + 0 * t, 0.5 + 0 * t),

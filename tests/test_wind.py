@@ -1,4 +1,4 @@
-"""Tests of emt.wind: Heier's Cp curve, MPPT speed and the power split.
+"""Tests of emt.devices.dfig.wind: Heier's Cp curve, MPPT speed and the power split.
 
 References are independent of the code under test: the curve's published optimum (Heier
 1998 / the MATLAB "Wind Turbine" block documentation: Cp_max = 0.48 at lambda = 8.1 for
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import emt
-from apsam.errors import InputError
-from emt.wind import Turbine, mppt_operating_point, optimum_tsr, power_coefficient
+from emt.devices.dfig.wind import Turbine, mppt_operating_point, optimum_tsr, power_coefficient
+from emt.errors import InputError
 
 
 def test_heier_optimum_matches_published_values():

@@ -1,0 +1,352 @@
+"""Adaptive sweep: measure coarsely, refine only where the APSAM criterion needs it.
+
+The seed (section V-B-1c) picks one fixed interval as a compromise between accuracy and
+work. Here the criterion chooses: a coarse uniform plan over the whole range is measured,
+assessed with :func:`apsam.assess.assess`, and then, round after round, new points are added
+
+* in every interval the assessment marks not resolved (``Assessment.unresolved``), and
+* around the critical zero ``sigma + j omega`` (at ``omega / 2 pi`` and at its mirror
+  ``2 f1 - omega / 2 pi``, where D has the zero's MSD partner),
+
+each time at half the local spacing (8 -> 4 -> 2 -> 1 -> 0.5 Hz by default), until the
+verdict is resolved and the critical-zero estimate moved by less than ``tol_sigma`` and
+``tol_omega`` between two rounds. Halving keeps every frequency an exact multiple of the
+finest step, so the FFT window of a round's runs stays short (``1 / gcd`` of its
+frequencies and f1: 2 s at 0.5 Hz).
+
+Every measured point is kept and reused: a new frequency whose mirror ``2 f1 - f`` was
+measured already is filled by the mirror relation ``Y(2 f1 - f) = P conj(Y(f)) P`` without
+a run (design.md item 2), and a round measures only frequencies not measured before.
+
+When ``max_points`` stops the refinement, or the finest step is reached with the criteria
+not met, the result says so (``meta["adaptive"]["converged"] = False`` and a reason) and a
+warning is issued: convergence is never claimed then.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+import warnings
+from collections.abc import Sequence
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+from apsam.app import models
+from apsam.app.models import run_sweep
+from apsam.errors import InputError
+from apsam.msd import mirror_matrix
+from apsam.response import FrequencyResponse
+from sweep.plan import make_plan, to_fraction, uniform_plan
+from sweep.rig import Rig, as_rig
+
+#: Default spacing of the initial plan, Hz: coarse enough to be cheap over (-1000, 1000) Hz
+#: (251 points), fine enough that the D trajectory's large loops are sampled.
+DEFAULT_DF0_HZ = "8"
+#: Default finest spacing, Hz: half the seed's finest interval (its table Table_f_jiange),
+#: because with a series C the GNC cross-check needed 0.25 Hz next to the axis poles on
+#: paper-hil (see :func:`adaptive_sweep`); elsewhere the refinement stops earlier.
+DEFAULT_DF_MIN_HZ = "0.25"
+#: Half-width of the refined neighbourhood of the critical zero, in units of the current
+#: local spacing there. The estimator's local model uses the samples near the zero; with a
+#: spacing that changes inside its reach the estimate jittered: measured on paper-hil at
+#: 800 uF with tolerances 0.001 1/s, 0.01 rad/s, 3 spacings left it moving by up to
+#: 0.004 1/s between rounds at the finest step (not converged), 6 converged 0.0006 1/s
+#: from the eigenvalue (324 points), 10 gave 0.0004 1/s (364 points).
+NEIGHBOURHOOD_SPACINGS = 6
+#: Default tolerances between rounds: the accuracy asked of a sweep in the sweep issue.
+DEFAULT_TOL_SIGMA = 0.01
+DEFAULT_TOL_OMEGA = 0.2
+
+
+def _on_grid(lo: Fraction, hi: Fraction, step: Fraction) -> list[Fraction]:
+    """Multiples of ``step`` (Hz) in ``[lo, hi]``."""
+    k0 = math.ceil(lo / step)
+    k1 = math.floor(hi / step)
+    return [k * step for k in range(k0, k1 + 1)]
+
+
+def _local_spacing(measured: Sequence[Fraction], f: Fraction) -> Fraction:
+    """Largest gap (Hz) of the measured points on either side of ``f``."""
+    import bisect
+
+    i = bisect.bisect_left(measured, f)
+    gaps = []
+    if 0 < i < len(measured):
+        gaps.append(measured[i] - measured[i - 1])
+    if i + 1 < len(measured):
+        gaps.append(measured[i + 1] - measured[i])
+    if 0 < i - 1 < len(measured):
+        gaps.append(measured[i - 1] - measured[i - 2])
+    return max(gaps) if gaps else Fraction(1)
+
+
+def refinement_points(measured: Sequence[Fraction], intervals, centres_hz, *,
+                      df_min: Fraction, fmin: Fraction, fmax: Fraction,
+                      f1: Fraction) -> list[Fraction]:
+    """The next round's new frequencies (Hz, exact), sorted by priority.
+
+    Parameters
+    ----------
+    measured : sequence of Fraction
+        Frequencies measured so far (Hz), sorted.
+    intervals : sequence of (float, float)
+        Unresolved intervals ``(fmin_hz, fmax_hz)`` to refine.
+    centres_hz : sequence of float
+        Frequencies (Hz) whose neighbourhood to refine (critical zero and its mirror).
+    df_min : Fraction
+        Finest spacing, Hz.
+    fmin, fmax : Fraction
+        Range of the sweep, Hz.
+    f1 : Fraction
+        Fundamental, Hz (never measured).
+
+    Returns
+    -------
+    list of Fraction
+        New frequencies, those nearest a centre first (they go first when ``max_points``
+        cuts a round short), then those of the unresolved intervals.
+    """
+    have = set(measured)
+    new: dict[Fraction, float] = {}
+
+    def add(points, priority):
+        for p in points:
+            if fmin <= p <= fmax and p != f1 and p not in have:
+                new[p] = min(new.get(p, math.inf), priority)
+
+    for c in centres_hz:
+        if not np.isfinite(c):
+            continue
+        fc = Fraction(round(c / float(df_min))) * df_min
+        h = _local_spacing(measured, fc)
+        step = max(h / 2, df_min)
+        half = NEIGHBOURHOOD_SPACINGS * h
+        for p in _on_grid(fc - half, fc + half, step):
+            add([p], abs(float(p) - c))
+    for lo, hi in intervals:
+        a, b = to_fraction(repr(float(lo))), to_fraction(repr(float(hi)))
+        inside = [m for m in measured if a <= m <= b]
+        gaps = [y - x for x, y in itertools.pairwise(inside)] or [b - a]
+        step = max(max(gaps) / 2, df_min)
+        add(_on_grid(a, b, step), 1e9)
+    return sorted(new, key=lambda p: (new[p], p))
+
+
+def _estimate(a) -> tuple[float, float] | None:
+    cp = a.critical_pole
+    return None if cp is None else (float(cp.real), float(cp.imag))
+
+
+def _moved(prev, cur, f1_hz: float) -> tuple[float, float]:
+    """|d sigma| (1/s) and |d omega| (rad/s) between two estimates; omega is compared with
+    the mirror ``2 w1 - omega`` too (the two zeros of an MSD pair are the same mode)."""
+    if prev is None or cur is None:
+        return math.inf, math.inf
+    w2 = 4.0 * math.pi * f1_hz
+    dw = min(abs(cur[1] - prev[1]), abs(cur[1] - (w2 - prev[1])))
+    return abs(cur[0] - prev[0]), dw
+
+
+def _merge(freqs: list[Fraction], mats: dict[Fraction, np.ndarray], f1_hz: float,
+           meta: dict) -> FrequencyResponse:
+    fs = sorted(freqs)
+    return FrequencyResponse(np.array([float(f) for f in fs]),
+                             np.stack([mats[f] for f in fs]), f1_hz=f1_hz, kind="admittance",
+                             meta=meta)
+
+
+def default_grid(rig: Rig):
+    """The grid the device sees: the scenario's R, L, C (``emt.grid_impedance``) for an EMT
+    rig. Only the grid's impedance is read, never the device's linearisation."""
+    if rig.meta.get("device") == "emt":
+
+        return models.grid_impedance(rig.device)
+    raise InputError("adaptive sweep: give the grid (grid=SeriesRLC(...)) for a non-EMT "
+                     "device")
+
+
+def adaptive_sweep(scenario_or_runner, *, tol_sigma: float = DEFAULT_TOL_SIGMA,
+                   tol_omega: float = DEFAULT_TOL_OMEGA, max_points: int | None = None,
+                   grid=None, fmin_hz="-1000", fmax_hz="1000", df0_hz=DEFAULT_DF0_HZ,
+                   df_min_hz=DEFAULT_DF_MIN_HZ, max_rounds: int = 12, form: str = "admittance",
+                   overrides: Sequence[str] = (), checkpoint_prefix=None, resume: bool = False,
+                   quiet: bool = True, seed: int = 0, **sweep_kw) -> FrequencyResponse:
+    """An adaptive virtual frequency sweep (see the module docstring).
+
+    Parameters
+    ----------
+    scenario_or_runner : Rig, ToyDevice, emt Scenario, or scenario name / TOML path
+        The device under test (:func:`sweep.rig.as_rig`).
+    tol_sigma : float
+        Largest change of the critical zero's real part between rounds, 1/s.
+    tol_omega : float
+        Largest change of its imaginary part between rounds, rad/s.
+    max_points : int, optional
+        Most frequency points in the result (measured or mirrored); None: no limit.
+    grid : SeriesRLC or MeasuredGrid, optional
+        Grid of the assessment (default: the scenario's, :func:`default_grid`).
+    fmin_hz, fmax_hz : str or number
+        Range, Hz (exact decimals).
+    df0_hz, df_min_hz : str or number
+        Initial and finest spacing, Hz. Refinement halves the local spacing each round, so
+        ``df0 / df_min`` should be a power of 2.
+    max_rounds : int
+        Most refinement rounds (a safety stop; reported like ``max_points``).
+    form : {"admittance", "impedance"}
+        Determinant form of the assessment.
+    overrides : sequence of str
+        Scenario overrides ``group.field=value``.
+    checkpoint_prefix : path-like, optional
+        Round ``r`` keeps its runs in ``PREFIX.r{r}.partial.jsonl``; with ``resume`` the
+        rounds found there are not recomputed (a round's plan depends only on earlier rounds'
+        data, so a resumed sweep retraces the same rounds).
+    resume : bool
+    quiet : bool
+        No progress bars.
+    seed : int
+        Seed of the measurement noise (round ``r`` uses ``seed + r``).
+    **sweep_kw
+        Passed to :func:`sweep.core.run_sweep` (amplitude, settle_s, workers, executor,
+        scheduler, noise, mirror, multitone, ...).
+
+    Returns
+    -------
+    FrequencyResponse
+        Every point measured (and mirrored), sorted; ``meta["adaptive"]`` holds the settings,
+        ``history`` (per round: ``round``, ``finest_df_hz``, ``points_added``, ``measured``,
+        ``mirrored``, ``runs``, ``n_points``, estimate ``sigma``/``omega``/``freq_hz``,
+        ``stable``, ``resolved``, ``unresolved``, ``wall_s``), ``converged`` and ``reason``.
+    """
+    from apsam.assess import assess
+
+    rig = as_rig(scenario_or_runner, overrides)
+    if grid is None:
+        grid = default_grid(rig)
+    if not (tol_sigma > 0 and tol_omega > 0):
+        raise InputError(f"--tol-sigma and --tol-omega must be > 0, got {tol_sigma}, "
+                         f"{tol_omega}")
+    if max_points is not None and max_points < 16:
+        raise InputError(f"--max-points must be at least 16 (an assessment needs them), got "
+                         f"{max_points}")
+    f1 = to_fraction(repr(float(rig.f1_hz)))
+    df_min = to_fraction(df_min_hz, "df_min")
+    base = uniform_plan(df0_hz, fmin_hz, fmax_hz, f1)
+    lo, hi = base.freqs[0], base.freqs[-1]
+    if df_min <= 0:
+        raise InputError(f"df_min must be positive, got {df_min}")
+
+    mats: dict[Fraction, np.ndarray] = {}
+    history: list[dict] = []
+    first_meta: dict = {}
+    total_runs = 0
+    new = list(base.freqs)
+    if max_points is not None and len(new) > max_points:
+        raise InputError(f"--max-points {max_points} is below the {len(new)} points of the "
+                         f"initial plan (df0 = {df0_hz} Hz over [{lo}, {hi}] Hz)")
+    prev = None
+    converged, reason = False, ""
+    failed: list[dict] = []
+    for rnd in range(max_rounds + 1):
+        t0 = time.perf_counter()
+        # fill by the mirror relation what is known already; measure the rest
+        mirrored = [f for f in new if (2 * f1 - f) in mats]
+        for f in mirrored:
+            mats[f] = mirror_matrix(mats[2 * f1 - f])
+        to_measure = [f for f in new if f not in mats]
+        n_runs = 0
+        if to_measure:
+            ck = (None if checkpoint_prefix is None
+                  else Path(f"{checkpoint_prefix}.r{rnd}.partial.jsonl"))
+            y = run_sweep(rig, make_plan(to_measure, f1, f"adaptive round {rnd}"),
+                          checkpoint=ck, resume=resume, quiet=quiet, seed=seed + rnd,
+                          **sweep_kw)
+            if not first_meta:
+                first_meta = dict(y.meta)
+            n_runs = int(y.meta["runs"]["n_runs"])
+            failed.extend(y.meta.get("failed", []))
+            for fr, m in zip(y.freq_hz, y.matrix, strict=True):
+                mats[to_fraction(repr(float(fr)))] = m
+        total_runs += n_runs
+        measured = sorted(mats)
+        resp = _merge(measured, mats, rig.f1_hz, {})
+        a = assess(resp, grid, form=form)
+        cur = _estimate(a)
+        ds, dw = _moved(prev, cur, rig.f1_hz)
+        cp = a.critical_pole
+        history.append({
+            "round": rnd,
+            "finest_df_hz": str(min(b - a for a, b in itertools.pairwise(measured))),
+            "points_added": len(new), "measured": len(to_measure), "mirrored": len(mirrored),
+            "runs": n_runs, "n_points": len(measured),
+            "sigma": None if cp is None else float(cp.real),
+            "omega": None if cp is None else float(cp.imag),
+            "freq_hz": None if cp is None else float(cp.imag / (2 * math.pi)),
+            "d_sigma": None if not np.isfinite(ds) else ds,
+            "d_omega": None if not np.isfinite(dw) else dw,
+            "stable": bool(a.stable), "rhp_zeros": int(a.rhp_zeros),
+            "resolved": bool(a.resolved),
+            "unresolved": [[u.fmin_hz, u.fmax_hz] for u in a.unresolved],
+            "wall_s": time.perf_counter() - t0,
+        })
+        if a.resolved and ds < tol_sigma and dw < tol_omega:
+            converged, reason = True, (f"resolved and the critical-zero estimate moved by "
+                                       f"{ds:.3g} 1/s, {dw:.3g} rad/s (< {tol_sigma}, "
+                                       f"{tol_omega})")
+            break
+        prev = cur
+        centres = []
+        if cp is not None:
+            fc = cp.imag / (2 * math.pi)
+            centres = [fc, 2 * float(f1) - fc]
+        if not a.resolved and not a.unresolved:
+            # not resolved for a reason with no interval attached (the GNC cross-check
+            # disagrees with the trajectory, a sign mismatch of the critical pole): with a
+            # series C the eigenloci run to infinity at the axis poles and need the densest
+            # sampling there (measured on paper-hil: 0.25 Hz within 10 Hz of 0 and 100 Hz
+            # made the GNC agree, 0.5 Hz over (-100, 200) Hz did not)
+            pole_fn = getattr(grid, "axis_poles_hz", None)
+            centres += [float(p) for p in (pole_fn(float(f1)) if pole_fn else ())]
+        new = refinement_points(measured, [(u.fmin_hz, u.fmax_hz) for u in a.unresolved],
+                                centres, df_min=df_min, fmin=lo, fmax=hi, f1=f1)
+        if not new:
+            if cp is None:
+                reason = ("no critical-zero estimate (the estimator found no zero near the "
+                          "axis to refine around); verdict "
+                          + ("resolved" if a.resolved else "not resolved"))
+            else:
+                reason = ("the finest step was reached where refinement is asked for, but "
+                          + ("the verdict is not resolved" if not a.resolved else
+                             f"the estimate still moved by {ds:.3g} 1/s, {dw:.3g} rad/s"))
+            break
+        if rnd == max_rounds:
+            reason = f"max_rounds = {max_rounds} reached"
+            break
+        if max_points is not None:
+            room = max_points - len(measured)
+            if room <= 0:
+                reason = f"max_points = {max_points} reached"
+                break
+            new = new[:room]
+    final = _merge(sorted(mats), mats, rig.f1_hz, {})
+    if not converged:
+        warnings.warn(f"adaptive sweep not converged: {reason}", stacklevel=2)
+    meta = dict(first_meta)
+    meta["plan"] = {"name": f"adaptive df0={df0_hz} df_min={df_min} fmin={lo} fmax={hi}",
+                    "n": len(final), "f1_hz": str(f1), "resolution_hz": str(df_min),
+                    "excluded": list(base.to_meta()["excluded"])}
+    meta["runs"] = {"n_runs": total_runs, "per_round": [h["runs"] for h in history]}
+    meta["failed"] = failed
+    meta["adaptive"] = {
+        "tol_sigma": float(tol_sigma), "tol_omega": float(tol_omega),
+        "max_points": max_points, "max_rounds": max_rounds, "df0_hz": str(Fraction(df0_hz)),
+        "df_min_hz": str(df_min), "form": form,
+        "grid": grid.describe() if hasattr(grid, "describe") else type(grid).__name__,
+        "converged": converged, "reason": reason, "history": history,
+        "n_points": len(final), "n_measured": sum(h["measured"] for h in history),
+        "n_mirrored": sum(h["mirrored"] for h in history),
+    }
+    return final.replace(meta=meta)

@@ -1,0 +1,102 @@
+"""The ``apsam`` command line: one console script with subcommands.
+
+Each subcommand lives beside the code it drives and exposes ``register(subparsers)``, which
+adds its parser and sets ``func`` to a function ``run(args) -> int``:
+
+* ``assess``                 -> :mod:`apsam.app.cli_assess`
+* ``simulate``, ``linearize`` -> :mod:`apsam.app.cli_emt`
+* ``sweep``                  -> :mod:`apsam.app.cli_sweep`
+
+Errors in what the user gave (:class:`apsam.errors.InputError`, bad options) print one line
+on stderr and exit with status 2; never a traceback. Exit status 0 means the command did its
+job, whatever the verdict of an assessment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+
+from apsam.errors import InputError
+
+#: Modules providing subcommands, in the order ``apsam --help`` lists them.
+SUBCOMMAND_MODULES = (
+    "apsam.app.cli_assess",
+    "apsam.app.cli_emt",
+    "apsam.app.cli_sweep",
+    "apsam.app.cli_study",
+    "apsam.app.cli_validate",
+    "apsam.app.cli_reproduce",
+    "apsam.app.cli_convert",
+    "apsam.app.cli_margin",
+    "apsam.app.cli_calibrate",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message (exit 2) instead of usage + message, and
+    negative numbers in exponent form (``--l -2e-3``, ``--fmin -1e3``) and frequency specs
+    starting with one (``--freqs -733,12,61``, ``--freqs -100:-10:5``) taken as values:
+    argparse's own pattern has no exponent nor lists, so they were read as unknown options."""
+
+    _NUMBER = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+    _NEGATIVE_NUMBER = re.compile(rf"^-{_NUMBER}([,:]-?{_NUMBER})*$")
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self._NEGATIVE_NUMBER
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="apsam",
+        description="Small-signal stability of grid-tied DFIGs as grey boxes: EMT model, "
+        "virtual frequency sweep and the argument-principle stability assessment (APSAM).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def _input_errors() -> tuple[type, ...]:
+    """The user-input error types of the three packages: ``apsam``'s, and ``emt``'s and
+    ``sweep``'s when they are loaded (an error type of a package not imported cannot have
+    been raised, and importing them here would load them for ``apsam assess`` too)."""
+    kinds = [InputError]
+    for name in ("emt.errors", "sweep.errors"):
+        module = sys.modules.get(name)
+        if module is not None:
+            kinds.append(module.InputError)
+    return tuple(kinds)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except _input_errors() as exc:
+        print(f"apsam {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"apsam {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

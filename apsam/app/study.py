@@ -1,0 +1,440 @@
+"""Parameter studies: an adaptive sweep and an APSAM assessment per operating point.
+
+A study is the cartesian product of ``--grid-param`` axes (``group.field=a:b:step`` or
+``group.field=v1,v2,...``, exact decimals) applied as scenario overrides. Each point is
+one task, :func:`study_point`: a whole adaptive sweep (run with one worker inside the
+task), its assessment on the scenario's grid and, with ``truth``, the linearised
+closed-loop eigenvalue beside it. A task takes a scenario name and a few strings and
+returns a small JSON-ready dict, so it fits Dask's task model without shipping state.
+
+Tasks run on a local process pool or a Dask cluster (the patterns of
+:mod:`sweep.executor`); each finished point goes to a checkpoint (one JSON line,
+:mod:`sweep.checkpoint`) so ``resume`` continues a study without recomputing finished
+points. A point whose task raised is recorded with ``status = "failed"`` and its error,
+reported and written to the results; it is retried on resume.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import csv
+import itertools
+import json
+import math
+import multiprocessing
+import sys
+import time
+import traceback
+import warnings
+from collections.abc import Sequence
+from fractions import Fraction
+from pathlib import Path
+
+from apsam.errors import InputError
+from sweep import checkpoint as ckpt
+from sweep.plan import parse_freqs
+
+#: File names inside the study directory.
+CHECKPOINT_NAME = "study.partial.jsonl"
+CSV_NAME = "study.csv"
+JSON_NAME = "study.json"
+
+#: Columns of the CSV, in order (after the parameter columns).
+COLUMNS = ("index", "status", "stable", "resolved", "rhp_zeros", "sigma", "omega",
+           "freq_hz", "sigma_unc", "omega_unc", "converged", "n_points", "n_runs", "rounds",
+           "truth_stable", "truth_sigma", "truth_omega", "truth_osc_sigma",
+           "pole_is_rightmost_oscillatory", "agree", "note", "error", "wall_s")
+
+
+def _decimal(v: Fraction) -> str:
+    """Exact decimal text of a Fraction with a terminating expansion (via float's repr,
+    which round-trips the decimals the user typed)."""
+    return repr(float(v))
+
+
+def parse_grid_param(text: str) -> tuple[str, tuple[str, ...]]:
+    """``"group.field=a:b:step"`` or ``"group.field=v1,v2,..."`` -> (key, values as text).
+
+    Raises
+    ------
+    InputError
+        On a missing ``=``, an empty key or a bad value list, naming the option.
+    """
+    key, sep, spec = str(text).partition("=")
+    key = key.strip()
+    if not sep or not key or "." not in key:
+        raise InputError(f"--grid-param {text!r}: expected group.field=a:b:step or "
+                         "group.field=v1,v2,...")
+    try:
+        values = parse_freqs(spec)
+    except InputError as exc:
+        raise InputError(f"--grid-param {key}: {str(exc).replace('--freqs', 'values')}") \
+            from None
+    seen, out = set(), []
+    for v in values:
+        if v not in seen:
+            seen.add(v)
+            out.append(_decimal(v))
+    return key, tuple(out)
+
+
+def grid_points(axes: Sequence[tuple[str, Sequence[str]]]) -> list[dict[str, str]]:
+    """Cartesian product of the axes, the last axis fastest: ``[{key: value}, ...]``."""
+    keys = [k for k, _ in axes]
+    if len(set(keys)) != len(keys):
+        raise InputError("--grid-param: a parameter is given twice")
+    return [dict(zip(keys, combo, strict=True))
+            for combo in itertools.product(*(vals for _, vals in axes))]
+
+
+def _truth(scenario) -> dict:
+    """The rightmost closed-loop eigenvalue (dq) and its stationary images (rad/s)."""
+    import emt
+
+    eig = emt.closed_loop_eigen(scenario)
+    crit = eig.critical()
+    osc = eig.critical_oscillatory()
+    return {"stable": bool(eig.stable), "sigma": float(crit.eigenvalue.real),
+            "osc_sigma": None if osc is None else float(osc.eigenvalue.real),
+            "omega_dq": float(abs(crit.eigenvalue.imag)),
+            "oscillatory": [[float(z.real), float(abs(z.imag))]
+                            for z in (m.eigenvalue for m in eig.modes)
+                            if abs(z.imag) > 1e-6][:6]}
+
+
+def _nearest_image(truth: dict, f1_hz: float, sigma: float, omega: float):
+    """Stationary image ``w1 +- w_d`` of the oscillatory mode nearest an estimate."""
+    w1 = 2 * math.pi * f1_hz
+    cands = [(s, w1 + k * wd) for s, wd in truth["oscillatory"] for k in (1, -1)]
+    if not cands:
+        return None
+    return min(cands, key=lambda c: abs(c[0] - sigma) + abs(c[1] - omega))
+
+
+def _grid_of(rig, settings: dict):
+    """The assessment's grid: ``settings["grid"] = [r_ohm, l_h, c_f or None]`` (SI) when
+    given (a device without a scenario grid, e.g. the toy), else the scenario's."""
+    if settings.get("grid") is not None:
+        from apsam.grid import SeriesRLC
+
+        r, l, c = settings["grid"]
+        return SeriesRLC(float(r), float(l), None if c is None else float(c))
+    from .adaptive import default_grid
+
+    return default_grid(rig)
+
+
+def study_point(index: int, scenario: str, overrides: Sequence[str], settings: dict) -> dict:
+    """One operating point: adaptive sweep (one worker), assessment, optional truth.
+
+    Parameters
+    ----------
+    index : int
+        Position of the point in the grid.
+    scenario : str
+        Scenario name or TOML path.
+    overrides : sequence of str
+        ``group.field=value`` (the base overrides, then the point's).
+    settings : dict
+        ``tol_sigma`` (1/s), ``tol_omega`` (rad/s), ``max_points``, ``truth`` (bool), and
+        optional ``fmin_hz``, ``fmax_hz``, ``df0_hz``, ``df_min_hz`` (Hz, text) and ``grid``
+        (``[r_ohm, l_h, c_f]``, SI, for a device without a scenario grid).
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``status`` "ok" with the verdict, critical pole (sigma 1/s, omega
+        rad/s), sweep size and (with truth) the eigenvalue and agreement; or ``status``
+        "failed" with ``error``. Never raises for a failure of the point itself.
+    """
+    start = time.perf_counter()
+    rec: dict = {"index": int(index), "overrides": list(overrides)}
+    try:
+        from apsam.assess import assess
+        from sweep.rig import as_rig
+
+        from .adaptive import adaptive_sweep
+
+        rig = as_rig(scenario, tuple(overrides))
+        grid = _grid_of(rig, settings)
+        kw = {k: settings[k] for k in ("fmin_hz", "fmax_hz", "df0_hz", "df_min_hz")
+              if settings.get(k) is not None}
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            y = adaptive_sweep(rig, grid=grid, tol_sigma=settings["tol_sigma"],
+                               tol_omega=settings["tol_omega"],
+                               max_points=settings.get("max_points"), workers=1, quiet=True,
+                               **kw)
+            a = assess(y, grid)
+        ad = y.meta["adaptive"]
+        cp = a.critical_pole
+        rec.update({
+            "status": "ok", "stable": bool(a.stable), "resolved": bool(a.resolved),
+            "rhp_zeros": None if a.rhp_zeros is None else int(a.rhp_zeros),
+            "sigma": None if cp is None else float(cp.real),
+            "omega": None if cp is None else float(cp.imag),
+            "freq_hz": None if cp is None else float(cp.imag / (2 * math.pi)),
+            "f1_hz": float(rig.f1_hz),
+            "sigma_unc": None if cp is None or cp.uncertainty is None
+            else float(cp.uncertainty[0]),
+            "omega_unc": None if cp is None or cp.uncertainty is None
+            else float(cp.uncertainty[1]),
+            "converged": bool(ad["converged"]), "convergence": ad["reason"],
+            "n_points": int(ad["n_points"]), "n_runs": int(y.meta["runs"]["n_runs"]),
+            "rounds": len(ad["history"]), "history": ad["history"],
+            "assessment_warnings": list(a.warnings),
+            "warnings": sorted({str(w.message) for w in caught}),
+        })
+        if settings.get("truth"):
+            tr = _truth(rig.device)
+            rec["truth_stable"] = tr["stable"]
+            img = (_nearest_image(tr, rig.f1_hz, cp.real, cp.imag) if cp is not None
+                   else None)
+            rec["truth_sigma"] = float(img[0]) if img else tr["sigma"]
+            rec["truth_omega"] = float(img[1]) if img else None
+            rec["truth_rightmost_sigma"] = tr["sigma"]
+            # the rightmost oscillatory mode is the one the sweep can see (a real mode is a
+            # zero at f1, which is never measured); is the estimate that mode?
+            rec["truth_osc_sigma"] = tr["osc_sigma"]
+            rec["pole_is_rightmost_oscillatory"] = bool(
+                img is not None and tr["osc_sigma"] is not None
+                and abs(img[0] - tr["osc_sigma"]) <= 1e-9 * max(1.0, abs(img[0])))
+            rec["agree"] = bool(a.stable == tr["stable"])
+            rec["note"] = explain(rec)
+    except Exception as exc:  # a failed point is reported, never dropped
+        last = traceback.extract_tb(exc.__traceback__)[-1:]
+        where = f" at {last[0].filename}:{last[0].lineno}" if last else ""
+        rec.update({"status": "failed", "error": f"{type(exc).__name__}: {exc}{where}"})
+    rec["wall_s"] = time.perf_counter() - start
+    return rec
+
+
+def explain(rec: dict) -> str:
+    """Why APSAM's verdict differs from the eigenvalues (or "" when it does not)."""
+    if rec.get("agree", True):
+        return ""
+    sig, unc = rec.get("sigma"), rec.get("sigma_unc")
+    tsig = rec.get("truth_rightmost_sigma")
+    parts = []
+    if not rec.get("resolved"):
+        parts.append("APSAM's verdict is not resolved (counted as unstable/unknown)")
+    if sig is not None and unc is not None and abs(sig) <= max(unc, 1e-12) * 3:
+        parts.append(f"|sigma| = {abs(sig):.3g} 1/s is within 3 x its uncertainty "
+                     f"{unc:.2g} 1/s: below what the sweep resolves")
+    if tsig is not None and abs(tsig) < 0.05:
+        parts.append(f"the eigenvalue's |sigma| = {abs(tsig):.3g} 1/s is marginal")
+    if sig is not None and tsig is not None and (sig > 0) == (tsig > 0) and \
+            rec.get("resolved") and rec.get("stable") != rec.get("truth_stable"):
+        parts.append("the critical pole has the eigenvalue's sign but the winding count "
+                     "differs")
+    osc = rec.get("truth_osc_sigma")
+    if rec.get("truth_sigma") is not None and osc is not None and \
+            not rec.get("pole_is_rightmost_oscillatory"):
+        parts.append(f"the estimate follows another mode (sigma {rec['truth_sigma']:.3g}) "
+                     f"than the rightmost oscillatory eigenvalue ({osc:.3g})")
+    return "; ".join(parts) or "unexplained"
+
+
+# -- execution ---------------------------------------------------------------------------
+
+def _run_local(tasks, workers: int):
+    if workers <= 1:
+        for t in tasks:
+            yield study_point(*t)
+        return
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = {pool.submit(study_point, *t): t for t in tasks}
+        try:
+            for fut in cf.as_completed(futures):
+                exc = fut.exception()
+                if exc is None:
+                    yield fut.result()
+                else:  # the worker process itself died: report the point
+                    yield {"index": futures[fut][0], "overrides": list(futures[fut][2]),
+                           "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+        finally:
+            for f in futures:
+                f.cancel()
+
+
+def _run_dask(tasks, scheduler):
+    from sweep.executor import dask_client
+
+    with dask_client(scheduler) as client:
+        import distributed
+
+        futures = {client.submit(study_point, *t, pure=False): t for t in tasks}
+        for fut in distributed.as_completed(list(futures)):
+            t = futures[fut]
+            try:
+                yield fut.result()
+            except Exception as exc:  # a lost worker: report the point
+                yield {"index": t[0], "overrides": list(t[2]), "status": "failed",
+                       "error": f"{type(exc).__name__}: {exc}"}
+
+
+def run_study(scenario: str, axes: Sequence[tuple[str, Sequence[str]]], out_dir, *,
+              overrides: Sequence[str] = (), tol_sigma: float = 0.01, tol_omega: float = 0.2,
+              max_points: int | None = None, truth: bool = False, executor: str = "local",
+              scheduler=None, workers: int | None = None, resume: bool = False,
+              quiet: bool = True, plots: bool = True, sweep_settings: dict | None = None
+              ) -> list[dict]:
+    """Run a parameter study and write its results into ``out_dir``.
+
+    Parameters
+    ----------
+    scenario : str
+        Scenario name or TOML path (every task loads it itself).
+    axes : sequence of (key, values)
+        From :func:`parse_grid_param`.
+    out_dir : path-like
+        Existing or new directory: ``study.csv``, ``study.json``, the figures and, while the
+        study runs, the checkpoint ``study.partial.jsonl``.
+    overrides : sequence of str
+        Base overrides applied before each point's.
+    tol_sigma, tol_omega, max_points
+        Adaptive sweep settings (1/s, rad/s, points).
+    truth : bool
+        Compare with the linearised closed-loop eigenvalues.
+    executor : {"local", "dask"}
+    scheduler : str or distributed.Client, optional
+    workers : int, optional
+        Local processes (default: all cores).
+    resume : bool
+        Continue from the checkpoint (its finished points are not recomputed; failed ones are
+        retried).
+    quiet : bool
+        No progress bar.
+    plots : bool
+        Write the stability-map figures.
+    sweep_settings : dict, optional
+        ``fmin_hz``, ``fmax_hz``, ``df0_hz``, ``df_min_hz`` for the adaptive sweeps, ``grid``
+        (see :func:`study_point`).
+
+    Returns
+    -------
+    list of dict
+        One record per grid point, in grid order (failed points included).
+    """
+    from sweep.executor import EXECUTORS, default_workers
+
+    if executor not in EXECUTORS:
+        raise InputError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    points = grid_points(axes)
+    settings = {"tol_sigma": float(tol_sigma), "tol_omega": float(tol_omega),
+                "max_points": max_points, "truth": bool(truth), **(sweep_settings or {})}
+    header = {"scenario": str(scenario), "overrides": list(overrides),
+              "axes": [[k, list(v)] for k, v in axes], "settings": settings}
+    fp = ckpt.fingerprint(header)
+    part = out / CHECKPOINT_NAME
+    done: dict[int, dict] = {}
+    if resume and part.exists():
+        done = {k: r for k, r in ckpt.load(part, fp).items() if r.get("status") == "ok"}
+    elif part.exists() and not resume:
+        raise InputError(f"{part}: a study checkpoint exists; use --resume to continue it "
+                         "or delete it")
+    tasks = [(i, str(scenario), [*overrides, *(f"{k}={v}" for k, v in p.items())], settings)
+             for i, p in enumerate(points) if i not in done]
+    if executor == "dask":
+        stream = _run_dask(tasks, scheduler)
+    else:
+        n = default_workers() if workers is None else int(workers)
+        if n < 1:
+            raise InputError(f"--workers must be >= 1, got {n}")
+        stream = _run_local(tasks, min(n, max(1, len(tasks))))
+    from tqdm import tqdm
+
+    results = dict(done)
+    with ckpt.Checkpoint(part, fp, header, resume=resume) as writer, \
+            tqdm(total=len(points), initial=len(done), disable=quiet, desc="study",
+                 unit="point", file=sys.stderr) as bar:
+        for rec in stream:
+            writer.append(rec)
+            results[int(rec["index"])] = rec
+            bar.update(1)
+    records = []
+    for i, p in enumerate(points):
+        rec = dict(results.get(i, {"index": i, "status": "failed",
+                                   "error": "no result (task lost)"}))
+        rec["params"] = dict(p)
+        records.append(rec)
+    write_results(out, header, records)
+    if plots:
+        write_figures(out, axes, records, truth)
+    if all(r["status"] == "ok" for r in records):
+        part.unlink(missing_ok=True)
+    return records
+
+
+def summary(records: Sequence[dict]) -> dict:
+    """Counts: points, ok, failed, converged, and (with truth) agreement rate."""
+    ok = [r for r in records if r["status"] == "ok"]
+    out = {"points": len(records), "ok": len(ok), "failed": len(records) - len(ok),
+           "converged": sum(bool(r.get("converged")) for r in ok),
+           "resolved": sum(bool(r.get("resolved")) for r in ok),
+           "apsam_stable": sum(bool(r.get("stable")) for r in ok)}
+    with_truth = [r for r in ok if "agree" in r]
+    if with_truth:
+        agree = sum(r["agree"] for r in with_truth)
+        out.update({"truth_stable": sum(r["truth_stable"] for r in with_truth),
+                    "pole_is_rightmost_oscillatory": sum(
+                        bool(r.get("pole_is_rightmost_oscillatory")) for r in with_truth),
+                    "agree": agree, "agreement_rate": agree / len(with_truth),
+                    "disagreements": [{"index": r["index"], "params": r["params"],
+                                       "note": r.get("note", "")}
+                                      for r in with_truth if not r["agree"]]})
+    return out
+
+
+def write_results(out: Path, header: dict, records: Sequence[dict]) -> None:
+    """``study.json`` (header, summary, every record) and ``study.csv`` (one row a point)."""
+    doc = {"format": "apsam-study", "version": 1, **header, "summary": summary(records),
+           "points": list(records)}
+    (out / JSON_NAME).write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n",
+                                 encoding="utf-8")
+    keys = [k for k, _ in header["axes"]]
+    with (out / CSV_NAME).open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow([*keys, *COLUMNS])
+        for r in records:
+            w.writerow([*(r["params"][k] for k in keys),
+                        *("" if r.get(c) is None else r.get(c) for c in COLUMNS)])
+
+
+def write_figures(out: Path, axes, records, truth: bool) -> list[Path]:
+    """The stability maps as PNG files (see :mod:`apsam.plots_study`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from apsam import plots_study as study_plots
+
+    data = study_plots.map_data(axes, records)
+    if data is None:
+        return []
+    paths = []
+    for name, fn in (("map_sigma.png", study_plots.plot_sigma_map),
+                     ("map_frequency.png", study_plots.plot_frequency_map)):
+        fig = fn(data)
+        fig.savefig(out / name, dpi=120, bbox_inches="tight")
+        paths.append(out / name)
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return paths
+
+
+def without_timing(records: Sequence[dict]) -> list[dict]:
+    """The records with every wall time removed: what must be identical between a local
+    and a distributed run of the same study."""
+    out = []
+    for r in records:
+        r = {k: v for k, v in r.items() if k != "wall_s"}
+        if "history" in r:
+            r["history"] = [{k: v for k, v in h.items() if k != "wall_s"}
+                            for h in r["history"]]
+        out.append(r)
+    return out

@@ -1,0 +1,520 @@
+"""Time-domain runs: the Python wrapper around the kernels.
+
+:func:`simulate` runs the grid-connected rig from its operating point; :func:`simulate_device`
+runs the DFIG alone against an ideal source (the sweep's rig). After a run the wrapper
+reports divergence (time and state named; waveforms up to then kept) and checks the DC-link
+energy balance ``0.5 C (V_dc(t)^2 - V_dc(0)^2) = int (P_gsc - P_rsc) dt``.
+
+Runs of any length: :func:`simulate_stream` integrates in chunks of a bounded number of rows
+(the kernel continues from the last state and time of the previous chunk, so the result is
+the one-piece run's, bit for bit in the states) and hands each chunk to a sink
+(:mod:`emt.recording`: in memory, NPZ parts on disk, or nothing); the divergence check, the
+energy balance and the converters' run-time limits (:func:`.ratings.run_extremes`) are
+carried across chunks. Its memory does not grow with the run's length. :func:`simulate`
+keeps everything in memory and refuses, before it starts, a record that would not fit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+
+from emt.errors import InputError
+from emt.recording import WORK_BYTES_PER_ROW, MemorySink, RecordEstimate, human_bytes
+from emt.scenario import Scenario
+from emt.seam import TerminalRun
+
+from . import kernel
+from . import model as m
+from .equilibrium import OperatingPoint, operating_point
+from .events import event_table
+from .packing import state_scales
+from .params import Params
+from .ratings import merge_extremes, run_extremes, run_warnings
+
+#: Relative tolerance of the DC energy balance: trapezoidal integration of the decimated
+#: power (step <= 250 us) of signals whose fastest components are <= 1 kHz is accurate to
+#: well below 1e-3 of the energy exchanged.
+ENERGY_RTOL = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class SimResult:
+    """Waveforms of a grid-connected run.
+
+    Attributes
+    ----------
+    t : ndarray (n,)
+        Time, s.
+    channels : Mapping[str, ndarray]
+        ``i_a, i_b, i_c`` (A, current from the terminal into the grid), ``p_w``, ``q_var``
+        (delivered to the grid), ``v_dc`` (V), ``f_pll_hz``, the bus-frame dq quantities
+        (``v_t_d``, ``i_g_d``, ...) and every state by name (SI).
+    diverged : bool
+        True if the run stopped early.
+    diverged_state : str or None
+        Name of the state that left its bound or became non-finite.
+    t_stop : float
+        Time the run ended, s.
+    dc_energy_error : float
+        Relative DC-link energy-balance error (see the module docstring).
+    meta : Mapping
+        Scenario, overrides, step, events.
+    """
+
+    t: np.ndarray
+    channels: Mapping[str, np.ndarray]
+    diverged: bool
+    diverged_state: str | None
+    t_stop: float
+    dc_energy_error: float
+    meta: Mapping = dataclasses.field(default_factory=dict)
+
+
+def _params(scenario_or_params) -> Params:
+    """The DFIG parameters of a scenario, or the parameters themselves (the seam's calls)."""
+    return getattr(scenario_or_params, "params", scenario_or_params)
+
+
+def _meta(scenario_or_params) -> dict:
+    meta = getattr(scenario_or_params, "meta", None)
+    return meta() if callable(meta) else {}
+
+
+def _run(run, x0, p, events, tones, dt, t_end, decimate, bounds):
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise InputError(f"t_end must be > 0 s, got {t_end!r}")
+    if not (np.isfinite(dt) and 0 < dt <= 50e-6):
+        raise InputError(f"dt must be in (0, 5e-05] s, got {dt!r}")
+    decimate = int(decimate)
+    if decimate < 1:
+        raise InputError(f"decimate must be >= 1, got {decimate!r}")
+    n_steps = round(t_end / dt)
+    out_t, out_x, out_aux, status = kernel.allocate(n_steps, decimate)
+    rows = run(np.ascontiguousarray(x0, dtype=float), np.ascontiguousarray(p, dtype=float),
+               events, np.ascontiguousarray(tones, dtype=float), 0.0, float(dt), n_steps,
+               decimate, bounds, out_t, out_x, out_aux, status)
+    bad = int(status[1])
+    name = m.STATE_NAMES[bad] if bad >= 0 else None
+    if name is not None:
+        warnings.warn(f"run diverged at t = {status[2]:.6g} s: state {name} is non-finite "
+                      "or past its bound", RuntimeWarning, stacklevel=3)
+    return out_t[:rows], out_x[:rows], out_aux[:rows], name, float(status[2])
+
+
+def _bounds(scenario: Scenario) -> np.ndarray:
+    return _params(scenario).solver.bound_pu * state_scales(_params(scenario))
+
+
+def dc_energy_error(t, x, aux, c_f) -> float:
+    """Relative DC-link energy-balance error of a run (see the module docstring)."""
+    if t.size < 2:
+        return 0.0
+    e = 0.5 * c_f * (x[:, m.X_VDC] ** 2 - x[0, m.X_VDC] ** 2)
+    pw = aux[:, m.A_P_GSC] - aux[:, m.A_P_RSC]
+    dt = np.diff(t)
+    integral = np.concatenate([[0.0], np.cumsum(0.5 * dt * (pw[1:] + pw[:-1]))])
+    scale = np.concatenate([[0.0], np.cumsum(0.5 * dt * (np.abs(aux[1:, m.A_P_GSC])
+                                                          + np.abs(aux[:-1, m.A_P_GSC])))])
+    scale = max(float(scale[-1]), 1e-300)
+    return float(np.max(np.abs(e - integral)) / scale)
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSummary:
+    """How a streamed run ended (:func:`simulate_stream`).
+
+    Attributes
+    ----------
+    status : str
+        ``complete``, ``diverged`` or ``interrupted``.
+    t_stop : float
+        Time of the last step done (and recorded), s.
+    steps : int
+        Integration steps done.
+    rows : int
+        Rows handed to the sink.
+    diverged_state : str or None
+        Name of the state that left its bound or became non-finite.
+    dc_energy_error : float
+        Relative DC-link energy-balance error over the whole run (module docstring).
+    extremes : Mapping
+        :func:`emt.devices.dfig.ratings.run_extremes` over the whole run.
+    warnings : list of str
+        Named run-time warnings (divergence, energy balance, DC voltage, modulation).
+    """
+
+    status: str
+    t_stop: float
+    steps: int
+    rows: int
+    diverged_state: str | None
+    dc_energy_error: float
+    extremes: Mapping
+    warnings: list
+
+    def to_json(self) -> dict:
+        return {"status": self.status, "t_stop": self.t_stop, "steps": self.steps,
+                "rows": self.rows, "diverged_state": self.diverged_state,
+                "dc_energy_error": self.dc_energy_error, "extremes": dict(self.extremes),
+                "warnings": list(self.warnings)}
+
+
+class _EnergyBalance:
+    """:func:`dc_energy_error` accumulated over consecutive blocks of rows."""
+
+    def __init__(self, c_f: float):
+        self.c_f = c_f
+        self.v0 = None
+        self.last = None        # (t, p_gsc - p_rsc, |p_gsc|) of the previous block's end
+        self.integral = 0.0
+        self.scale = 0.0
+        self.dev = 0.0
+
+    def update(self, t, v_dc, p_gsc, p_rsc) -> None:
+        if t.size == 0:
+            return
+        pw = p_gsc - p_rsc
+        pa = np.abs(p_gsc)
+        if self.v0 is None:
+            self.v0 = float(v_dc[0])
+        else:
+            t = np.concatenate([[self.last[0]], t])
+            pw = np.concatenate([[self.last[1]], pw])
+            pa = np.concatenate([[self.last[2]], pa])
+
+        dt = np.diff(t)
+        integral = self.integral + np.concatenate(
+            [[0.0], np.cumsum(0.5 * dt * (pw[1:] + pw[:-1]))])
+        scale = self.scale + float(np.sum(0.5 * dt * (pa[1:] + pa[:-1])))
+        e = 0.5 * self.c_f * (v_dc ** 2 - self.v0 ** 2)
+        off = integral.size - v_dc.size   # 1 when a carried row leads the block
+        if e.size:
+            self.dev = max(self.dev, float(np.max(np.abs(e - integral[off:]))))
+        self.integral = float(integral[-1])
+        self.scale = scale
+        self.last = (float(t[-1]), float(pw[-1]), float(pa[-1]))
+
+    def error(self) -> float:
+        if self.last is None or (self.scale == 0.0 and self.dev == 0.0):
+            return 0.0
+        return self.dev / max(self.scale, 1e-300)
+
+
+def channel_names() -> tuple[str, ...]:
+    """Names of every channel :func:`channels` gives, in order."""
+    z = np.zeros(1)
+    return tuple(channels(z, np.zeros((1, m.N_STATES)), np.zeros((1, m.N_AUX)), 1.0))
+
+
+def _record_names(record) -> tuple[str, ...]:
+    names = channel_names()
+    if record is None:
+        return names
+    chosen = [record] if isinstance(record, str) else list(record)
+    if not chosen:
+        raise InputError("record: give at least one channel")
+    for c in chosen:
+        if c not in names:
+            raise InputError(f"record: unknown channel {c!r} (channels: {', '.join(names)})")
+    return tuple(dict.fromkeys(chosen))
+
+
+def _steps(t_end, dt, decimate) -> tuple[float, int, int]:
+    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+        raise InputError(f"t_end must be > 0 s, got {t_end!r}")
+    if not (np.isfinite(dt) and 0 < dt <= 50e-6):
+        raise InputError(f"dt must be in (0, 5e-05] s, got {dt!r}")
+    if (isinstance(decimate, float) and decimate != int(decimate)) or int(decimate) < 1:
+        raise InputError(f"decimate must be an integer >= 1, got {decimate!r}")
+    return float(dt), round(t_end / dt), int(decimate)
+
+
+def estimate_record(scenario: Scenario, t_end: float, *, dt: float | None = None,
+                    decimate: int | None = None, record=None) -> RecordEstimate:
+    """What :func:`simulate_stream` will record, without running anything.
+
+    Raises
+    ------
+    InputError
+        Bad ``t_end``, ``dt``, ``decimate`` or channel names.
+    """
+    sv = _params(scenario).solver
+    dt, n_steps, decimate = _steps(t_end, sv.dt_s if dt is None else float(dt),
+                                   sv.decimate if decimate is None else decimate)
+    return RecordEstimate(n_steps=n_steps, decimate=decimate,
+                          rows=n_steps // decimate + 1, channels=_record_names(record))
+
+
+def simulate_stream(scenario: Scenario, t_end: float, sink, *, dt: float | None = None,
+                    events: Sequence = (), decimate: int | None = None,
+                    op: OperatingPoint | None = None, record=None,
+                    rows_per_chunk: int | None = None,
+                    should_stop: Callable[[], bool] | None = None) -> RunSummary:
+    """Run the grid-connected rig in chunks, handing each chunk's rows to ``sink``.
+
+    Parameters
+    ----------
+    scenario, t_end, dt, events, decimate, op
+        As :func:`simulate`.
+    sink : object
+        ``sink.write(t, {channel: values})`` per chunk (see :mod:`emt.recording`).
+        The sink is not closed here.
+    record : sequence of str, optional
+        Channels to record (default all of :func:`channel_names`). The checks use the
+        kernel's full state whatever is recorded.
+    rows_per_chunk : int, optional
+        Rows per chunk (default: :data:`emt.recording.MEMORY_BUDGET_BYTES` worth).
+    should_stop : callable, optional
+        Asked between chunks; True ends the run with status ``interrupted``. A
+        ``KeyboardInterrupt`` between or during chunks does the same.
+
+    Returns
+    -------
+    RunSummary
+    """
+    from emt.recording import MEMORY_BUDGET_BYTES
+
+    sv = _params(scenario).solver
+    est = estimate_record(scenario, t_end, dt=dt, decimate=decimate, record=record)
+    dt = sv.dt_s if dt is None else float(dt)
+    n_steps, decimate, names = est.n_steps, est.decimate, est.channels
+    if rows_per_chunk is None:
+        rows_per_chunk = max(1024, MEMORY_BUDGET_BYTES // WORK_BYTES_PER_ROW)
+    rows_per_chunk = max(1, min(int(rows_per_chunk), est.rows))
+    op = operating_point(_params(scenario)) if op is None else op
+    p = np.ascontiguousarray(op.p_grid, dtype=float)
+    table = event_table(_params(scenario), events, ir_ref=complex(p[m.P_IRD_REF],
+                                                                p[m.P_IRQ_REF]),
+                        icq_ref=p[m.P_ICQ_REF], v_src=op.v_bus, tm=p[m.P_TM])
+    tones = m.empty_tones()
+    bounds = _bounds(scenario)
+    chunk_steps = rows_per_chunk * decimate
+    # one set of output arrays for every chunk: the memory of a run is that of one chunk
+    out_t, out_x, out_aux, status = kernel.allocate(min(chunk_steps, n_steps), decimate)
+    energy = _EnergyBalance(_params(scenario).dclink.c_f)
+    extremes = None
+    x = np.ascontiguousarray(op.x0, dtype=float)
+    done = 0
+    rows_out = 0
+    t_stop = 0.0
+    bad_name = None
+    state = "complete"
+    try:
+        while True:
+            n = min(chunk_steps, n_steps - done)
+            rows = kernel.run_grid(x, p, table, tones, done * dt, dt, n, decimate, bounds,
+                                   out_t, out_x, out_aux, status)
+            # after the first chunk, row 0 repeats the previous chunk's last row
+            first = 0 if done == 0 else 1
+            sl = slice(first, rows)
+            # the kernel's t0 + k dt differs from the one-piece run's (done + k) dt in the
+            # last bit; the step count is exact, so rebuild t from it
+            t = np.rint(out_t[sl] / dt) * dt
+            xs, aux = out_x[sl], out_aux[sl]
+            energy.update(t, xs[:, m.X_VDC], aux[:, m.A_P_GSC], aux[:, m.A_P_RSC])
+            extremes = merge_extremes(extremes, run_extremes(xs, aux))
+            chans = channels(t, xs, aux, p[m.P_W1], names)
+            sink.write(t, chans)
+            rows_out += t.size
+            done += int(status[0])
+            t_stop = done * dt
+            x = out_x[rows - 1].copy()
+            if status[1] >= 0:
+                bad_name = m.STATE_NAMES[int(status[1])]
+                state = "diverged"
+                break
+            if done >= n_steps:
+                break
+            if should_stop is not None and should_stop():
+                state = "interrupted"
+                break
+    except KeyboardInterrupt:
+        state = "interrupted"
+    notes = []
+    if bad_name is not None:
+        notes.append(f"diverged: the run stopped at t = {t_stop:.6g} s: state {bad_name} "
+                     "is non-finite or past its bound")
+    err = energy.error()
+    if bad_name is None and err > ENERGY_RTOL:
+        notes.append(f"dc_energy_balance: off by {err:.2g} (relative)")
+    if extremes is not None:
+        notes.extend(run_warnings(extremes))
+    return RunSummary(status=state, t_stop=t_stop, steps=done, rows=rows_out,
+                      diverged_state=bad_name, dc_energy_error=err,
+                      extremes=extremes or {}, warnings=notes)
+
+
+def _memory_limit() -> int:
+    """Half of the memory available now (MemAvailable), or 4 GiB if unknown, bytes."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024 // 2
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
+    except (ValueError, OSError, AttributeError):
+        return 4 * 2**30
+
+
+def simulate(scenario: Scenario, t_end: float, *, dt: float | None = None,
+             events: Sequence = (), decimate: int | None = None,
+             op: OperatingPoint | None = None, record=None) -> SimResult:
+    """Run the grid-connected rig from its operating point, keeping the record in memory.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    t_end : float
+        End time, s.
+    dt : float, optional
+        RK4 step, s (default ``solver.dt_s``; at most 50 us).
+    events : sequence
+        :class:`.events.ParameterStep`, :class:`.events.VoltageDip` or
+        ``"group.field=value@t"`` strings.
+    decimate : int, optional
+        Keep every n-th step (default ``solver.decimate``).
+    op : OperatingPoint, optional
+        A precomputed operating point of ``scenario``.
+    record : sequence of str, optional
+        Channels to keep (default all of :func:`channel_names`).
+
+    Returns
+    -------
+    SimResult
+
+    Raises
+    ------
+    InputError
+        Bad arguments, or a record larger than half the memory available (the message
+        gives the estimate; :func:`simulate_stream` with an on-disk sink has no such limit).
+    """
+    est = estimate_record(scenario, t_end, dt=dt, decimate=decimate, record=record)
+    limit = _memory_limit()
+    if est.work_bytes > limit:
+        raise InputError(f"simulate: the run would record {est.describe()} and need "
+                         f"about {human_bytes(est.work_bytes)} of memory, more than half the "
+                         f"memory available ({human_bytes(2 * limit)}); stream it to disk "
+                         "(emt.devices.dfig.simulation.simulate_stream, apsam simulate --out DIR), "
+                         "decimate more or record fewer channels")
+    sv = _params(scenario).solver
+    dt = sv.dt_s if dt is None else float(dt)
+    sink = MemorySink(est.channels)
+    # one chunk: the kernel's arrays are the record (no joining of parts)
+    summary = simulate_stream(scenario, t_end, sink, dt=dt, events=events,
+                              decimate=est.decimate, op=op, record=record,
+                              rows_per_chunk=est.rows + 1)
+    if summary.status == "interrupted":
+        raise KeyboardInterrupt
+    if summary.diverged_state is not None:
+        warnings.warn(f"run diverged at t = {summary.t_stop:.6g} s: state "
+                      f"{summary.diverged_state} is non-finite or past its bound",
+                      RuntimeWarning, stacklevel=2)
+    elif summary.dc_energy_error > ENERGY_RTOL:
+        warnings.warn(f"DC-link energy balance off by {summary.dc_energy_error:.2g} "
+                      "(relative)", RuntimeWarning, stacklevel=2)
+    t, chans = sink.arrays()
+    return SimResult(t=t, channels=chans, diverged=summary.diverged_state is not None,
+                     diverged_state=summary.diverged_state, t_stop=summary.t_stop,
+                     dc_energy_error=summary.dc_energy_error,
+                     meta={**_meta(scenario), "dt_s": dt, "decimate": int(est.decimate),
+                           "events": [str(e) for e in events],
+                           "warnings": list(summary.warnings)})
+
+
+def channels(t, x, aux, w1, names: Sequence[str] | None = None) -> dict:
+    """Named output channels from the kernel's state and aux rows (SI).
+
+    ``names`` selects channels (default all); only those are computed.
+    """
+    want = None if names is None else set(names)
+
+    def need(*keys):
+        return want is None or any(k in want for k in keys)
+
+    out = {}
+    if need("i_a", "i_b", "i_c"):
+        ig = (aux[:, m.A_IG_D] + 1j * aux[:, m.A_IG_Q]) * np.exp(1j * w1 * t)
+        out["i_a"] = ig.real
+        out["i_b"] = (ig * np.exp(-2j * math.pi / 3)).real
+        out["i_c"] = (ig * np.exp(2j * math.pi / 3)).real
+        del ig
+    if need("p_w", "q_var"):
+        vt = aux[:, m.A_VT_D] + 1j * aux[:, m.A_VT_Q]
+        igdq = aux[:, m.A_IG_D] + 1j * aux[:, m.A_IG_Q]
+        s = 1.5 * vt * np.conj(igdq)
+        out["p_w"] = s.real
+        out["q_var"] = s.imag
+        del vt, igdq, s
+    out["v_dc"] = x[:, m.X_VDC].copy()
+    out["f_pll_hz"] = aux[:, m.A_W_PLL] / (2 * math.pi)
+    for k, name in enumerate(m.AUX_NAMES):
+        if name not in out and need(name):
+            out[name] = aux[:, k].copy()
+    for k, name in enumerate(m.STATE_NAMES):
+        if name not in out and need(name):
+            out[name] = x[:, k].copy()
+    if want is None:
+        return out
+    return {k: out[k] for k in names}
+
+
+def simulate_device(scenario: Scenario, t_end: float, *, dt: float,
+                    tones_hz: Sequence[float] = (), tone_phasors: Sequence[complex] = (),
+                    t_record: float = 0.0, decimate: int = 1,
+                    op: OperatingPoint | None = None) -> TerminalRun:
+    """Run the DFIG alone against an ideal three-phase source.
+
+    The source is the grid-connected operating point's terminal voltage (same angle, bus
+    frame) plus ``sum_k tone_phasors[k] exp(j 2 pi tones_hz[k] t)`` (space vectors, V;
+    frequencies may be negative). The run starts from the device's equilibrium against that
+    source, which is the grid-connected one, so without tones it stays put.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    t_end : float
+        End time, s.
+    dt : float
+        RK4 step, s (<= 50 us).
+    tones_hz : sequence of float
+        Tone frequencies, Hz (stationary frame).
+    tone_phasors : sequence of complex
+        Tone amplitudes (space vector, V) at t = 0.
+    t_record : float
+        Only samples with ``t >= t_record`` are returned, s.
+    decimate : int
+        Keep every n-th step.
+    op : OperatingPoint, optional
+        Precomputed operating point of ``scenario``.
+
+    Returns
+    -------
+    TerminalRun
+        Stationary-frame ``v_ab`` and ``i_ab`` (current into the DFIG).
+    """
+    f = np.atleast_1d(np.asarray(tones_hz, dtype=float))
+    a = np.atleast_1d(np.asarray(tone_phasors, dtype=complex))
+    if f.shape != a.shape:
+        raise InputError(f"tones_hz has {f.size} values but tone_phasors has {a.size}")
+    if not (np.isfinite(f).all() and np.isfinite(a).all()):
+        raise InputError("tones must be finite")
+    tones = np.column_stack([f, a.real, a.imag]) if f.size else m.empty_tones()
+    op = operating_point(_params(scenario)) if op is None else op
+    t, _x, aux, bad, t_stop = _run(kernel.run_device, op.x0, op.p_device, np.zeros((0, 3)),
+                                  tones, float(dt), t_end, decimate, _bounds(scenario))
+    keep = t >= t_record - 1e-12
+    t = t[keep]
+    rot = np.exp(1j * op.p_device[m.P_W1] * t)
+    v = (aux[keep, m.A_VT_D] + 1j * aux[keep, m.A_VT_Q]) * rot
+    i = -(aux[keep, m.A_IG_D] + 1j * aux[keep, m.A_IG_Q]) * rot
+    return TerminalRun(t=t, v_ab=v, i_ab=i, diverged=bad is not None, diverged_state=bad,
+                     t_stop=t_stop)
