@@ -1,5 +1,5 @@
 """Frames of 2x2 frequency-coupled data: the one place that maps dq, dq-lag and pn onto the
-MSD and back (plain array functions; design.md items 1, 2 and 6).
+MSD and back (plain array functions; conventions in apsam/msd.py).
 
 Frames (the names are the ``--frame`` / ``--to`` option values):
 

@@ -1,4 +1,4 @@
-"""Grid models in the MSD (design.md item 4), SI units.
+"""Grid models in the MSD (seed eq. 7 applied to a series branch), SI units.
 
 A series R-L-C branch (transformer and line lumped; C optional for a series-compensated line)
 to an infinite bus: ``Z_grid,msd(s) = diag(Z(s), Z(s - j 2 w1))``, ``Z(s) = R + sL + 1/(sC)``.

@@ -1,6 +1,6 @@
 """The modified sequence domain (MSD): plain array functions.
 
-Conventions (design.md items 1, 2 and 6):
+Conventions (the README's "Conventions"; seed eq. 7 for the MSD):
 
 * space vector ``x_ab = (2/3)(x_a + a x_b + a^2 x_c)``; synchronous frame
   ``x_dq = x_ab exp(-j w1 t)``, q leading d;

@@ -96,7 +96,7 @@ class FrequencyResponse:
         Fundamental frequency in Hz.
     kind : {"admittance", "impedance"}
         What ``matrix`` is. An admittance maps the terminal-voltage perturbation to the
-        current flowing *into* the device (design.md item 3).
+        current flowing *into* the device (the sign convention of the README's "Conventions").
     meta : mapping, optional
         Free metadata (source, scenario, sweep settings, ...); JSON-serialisable values.
     """

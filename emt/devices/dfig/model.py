@@ -4,7 +4,7 @@ Frame and units
 ---------------
 Everything is SI (V peak phase = space-vector magnitude, A, Wb, rad/s), stator-referred, in
 the frame ``x_dq = x_ab exp(-j w1 t)`` of the rig's source (the infinite bus, or the ideal
-source of the device rig), q leading d (design.md item 1). This is exact for a balanced
+source of the device rig), q leading d (emt/seam.py). This is exact for a balanced
 three-wire network; abc waveforms follow from ``x_ab = x_dq exp(j w1 t)``.
 
 Model (motor convention for the machine: currents *into* the machine and the GSC)

@@ -8,8 +8,8 @@ low-pass-filtered terminal-voltage feed-forward. Current ``i`` flows into the de
     u = Kp (i_ref - i) + Ki xi,           dxi/dt = i_ref - i,
     dv_f/dt = w_f (v - v_f),
 
-with ``v`` the terminal voltage in the frame of the source's angle ``w1 t`` (design.md
-item 1), ``J`` the 90-degree rotation and ``Kp = diag(kp_d, kp_q)``, ``Ki = diag(ki_d,
+with ``v`` the terminal voltage in the frame of the source's angle ``w1 t`` (the rig frame
+of emt/seam.py), ``J`` the 90-degree rotation and ``Kp = diag(kp_d, kp_q)``, ``Ki = diag(ki_d,
 ki_q)``. Being linear, it is fully described by ``dx/dt = A (x - x0) + B (v - v0)``,
 ``i = i0 + C (x - x0) + D (v - v0)`` around its operating point; its exact MSD admittance
 follows from ``(A, B, C, D)`` (``apsam.synthetic.admittance_msd``).
