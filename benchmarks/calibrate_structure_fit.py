@@ -17,7 +17,9 @@ Ranges of the options (plausible for a 1.5 MW DFIG): ``tau_d`` 0 .. 1.5 ms (1.5 
 outer loops ``kp_o`` 0 .. 0.5, ``ki_o`` 0 .. 20 /s (bandwidth below the inner loop's),
 ``k`` 0.3 .. 3. Run::
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/calibrate_structure_fit.py [STARTS]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/calibrate_structure_fit.py [STARTS [OPT,OPT ...]]
+
+(default: each option alone, then all together; e.g. ``2 kp_o,ki_o,k`` for one set)
 """
 
 from __future__ import annotations
@@ -142,6 +144,27 @@ class Problem:
         return {kr: cs.critical(augmented(sc, parts, kr * opt["k"], opt), parts["f1"], t)
                 for kr, t in SEED.items()}
 
+    def others(self, u):
+        """Per gain, the rightmost closed-loop eigenvalue (dq frame) other than the matched
+        mode's pair: the seed's Krp 0.15 case is stable, so it must be in the left half."""
+        vals, opt = self.values(u)
+        p = self.base.params.rsc
+        ov = [f"{k}={v!r}" for k, v in vals.items()]
+        ov += [f"rsc.ki={p.ki * opt['k']!r}", f"rsc.kd={p.kd * opt['k']!r}"]
+        sc = self.base.with_overrides(ov)
+        parts = cs.split(sc)
+        w1 = 2 * math.pi * parts["f1"]
+        out = {}
+        for kr, t in SEED.items():
+            lam = np.linalg.eigvals(augmented(sc, parts, kr * opt["k"], opt))
+            hit = cs.critical(augmented(sc, parts, kr * opt["k"], opt), parts["f1"], t)
+            wd = abs(hit.imag - w1)
+            keep = ~((np.abs(lam.real - hit.real) < 1e-9 * max(1, abs(hit.real)) + 1e-9)
+                     & (np.abs(np.abs(lam.imag) - wd) < 1e-6 * max(1.0, wd)))
+            rest = lam[keep]
+            out[kr] = complex(rest[np.argmax(rest.real)])
+        return out
+
     def residual(self, u):
         self.nfev += 1
         try:
@@ -155,10 +178,26 @@ class Problem:
         return np.array(r)
 
 
-def fit(options, starts=6, seed=0):
+def warm_unknowns(starts=8):
+    """Scaled unknowns of today's best fit (no option): the warm start of every option."""
+    from bench_calibrate import free_of, seed_targets
+
+    from apsam.app import calibrate as cal
+
+    res = cal.calibrate(emt.load_scenario("paper-sim"), free_of(UNKNOWNS), seed_targets(),
+                        starts=starts, progress=False)
+    fps = free_of(UNKNOWNS)
+    return np.array([fp.unit(p.value) for fp, p in zip(fps, res.parameters, strict=True)])
+
+
+def fit(options, starts=6, seed=0, warm=None):
+    """Least squares over the unknowns and ``options``: warm starts (today's best unknowns,
+    each option at 0.1, 0.5, 0.9 of its range), then a seeded Latin hypercube."""
     prob = Problem(options)
     n = len(prob.unknowns) + len(options)
-    u0 = qmc.LatinHypercube(d=n, seed=seed).random(starts)
+    rows = [] if warm is None else [np.concatenate([warm, np.full(len(options), f)])
+                                    for f in (0.1, 0.5, 0.9)]
+    u0 = np.array(rows + list(qmc.LatinHypercube(d=n, seed=seed).random(starts)))
     best = None
     for u in u0:
         sol = least_squares(prob.residual, u, bounds=(0, 1), diff_step=1e-4, max_nfev=150)
@@ -172,15 +211,19 @@ def fit(options, starts=6, seed=0):
         print(f"  Krp {kr}: fitted {poles[kr].real:+.4f}{poles[kr].imag:+.4f}j  d sigma "
               f"{d.real:+.4f}  d omega {d.imag:+.3f}")
     print("  options: " + ", ".join(f"{k} = {opt[k]:.4g}" for k in options))
+    for kr, other in prob.others(best.x).items():
+        print(f"  Krp {kr}: rightmost other eigenvalue (dq) {other.real:+.4f}{other.imag:+.3f}j")
     print("  unknowns: " + ", ".join(f"{k} = {v:.4g}" for k, v in vals.items()))
     return best
 
 
 def main(argv):
     starts = int(argv[1]) if len(argv) > 1 else 6
-    for options in (["tau_d"], ["tau_if"], ["tau_pll"], ["kp_o", "ki_o"], ["k"],
-                    ["tau_d", "tau_if", "tau_pll", "kp_o", "ki_o", "k"]):
-        fit(options, starts)
+    warm = warm_unknowns()
+    sets = [a.split(",") for a in argv[2:]] or [
+        ["tau_d"], ["tau_if"], ["tau_pll"], ["kp_o", "ki_o"], ["k"], list(OPTIONS)]
+    for options in sets:
+        fit(options, starts, warm=warm)
 
 
 if __name__ == "__main__":

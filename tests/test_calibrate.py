@@ -234,3 +234,25 @@ def test_write_refuses_existing_file(base, tmp_path):
     assert path.read_text() == "keep me"
     cal.write_calibrated_toml(res, base, path, force=True)
     assert emt.load_scenario(str(path)).params.dclink.ki == res.parameters[0].value
+
+
+def test_cli_scan_target(cli, capsys, tmp_path, base):
+    """--scan FILE with --scan-set: the scan was measured at Krp 0.15 on the hidden model."""
+    from apsam.io import write_csv
+
+    truth = hidden(base, {"dclink.ki": 34.0}, ["rsc.kp=0.15"])
+    path = tmp_path / "y.csv"
+    write_csv(_noisy_scan(truth, 1e-3, seed=5), path)
+    code, text, _ = run(cli, capsys, "--scenario", BASE, "--free", "dclink.ki=2:400",
+                        "--scan", path, "--scan-set", "rsc.kp=0.15", "--scan-noise", "1e-3",
+                        "--starts", "1", "--quiet", "--json")
+    assert code == 0
+    doc = json.loads(text)
+    assert doc["parameters"][0]["value"] == pytest.approx(34.0, rel=SCAN_RTOL)
+    assert doc["targets"][0]["kind"] == "scan"
+    assert doc["targets"][0]["overrides"] == ["rsc.kp=0.15"]
+    # without the override the scan is not the model's: a worse misfit
+    code, text, _ = run(cli, capsys, "--scenario", BASE, "--free", "dclink.ki=2:400",
+                        "--scan", path, "--scan-noise", "1e-3", "--starts", "1", "--quiet",
+                        "--json")
+    assert json.loads(text)["cost"] > 10 * doc["cost"]
