@@ -1,6 +1,6 @@
 """Our ``vsc-2l`` against Z-tool's PSCAD scan of the same 2-level VSC (issue 12, item 3).
 
-Run: ``python3 benchmarks/bench_vsc_pscad.py [--sweep y.csv] [--figure bode.png]``
+Run: ``python3 benchmarks/bench_vsc_pscad.py [--sweep y.csv] [--own-sweep] [--figure bode.png]``
 
 Reads the scan from ``../shared/reference/external/ztool-2lvsc/y_vsc_msd.csv`` (GPL data,
 never copied into the project; the benchmark exits cleanly when the folder is absent) and
@@ -12,6 +12,9 @@ dq point twice, at ``fp = f1 + f_dq`` and at the mirror), d axis on the PCC volt
   here: a bounded 1-D fit (``scipy.optimize.minimize_scalar``, 1-60 us) of the mean squared
   whole-matrix relative error, MODEL.md's one named unknown; both for the delay on the abc
   signals (``converter.delay_in_abc = 1``, MODEL.md's description) and on the dq references;
+* with ``--own-sweep``: a sweep of our own on the scan's frequencies, by the device's sweep
+  rig (``DEVICE.run_terminal``) and an FFT of our own (:func:`own_sweep`), for when the
+  project's sweep cannot run the device;
 * with ``--sweep y.csv``: our virtual sweep (``apsam sweep --scenario vsc-2l-scr2 --out
   y.csv``, MSD CSV), at the frequencies it shares with the scan, and its deviation from our
   linearisation (the issue asks <= 0.1 % of ||Y|| at every frequency).
@@ -104,6 +107,61 @@ def bode_figure(f_dq, y_ref, curves: dict):
     return fig
 
 
+def own_sweep(device, params, fp: np.ndarray, *, tones_per_run: int = 8,
+              amp_pu: float = 1e-4, settle_s: float = 1.5, window_s: float = 2.0):
+    """MSD admittance at ``fp`` (Hz, all above f1) from multi-tone runs of the device rig.
+
+    Run pairs: tones at a set of ``fp``, then at their mirrors ``2 f1 - fp`` (all below f1,
+    so no run holds a tone and its mirror); each run's FFT over ``window_s`` (whole periods
+    of every tone on the 0.5 Hz grid) gives the two MSD columns. A set takes every
+    ``n_runs``-th frequency (spread over the band, not neighbours): on one grid the sums and
+    differences of neighbouring tones land on other tones of the run, and the VSC's
+    second-order terms there were measured at 2.3e-2 of ||Y|| with 24 neighbouring tones of
+    1e-3 pu (2.3e-3 at 1e-4 pu, proportional to the amplitude). Returns
+    ``(y_msd (n, 2, 2), CPU s)``.
+    """
+    import time
+
+    info = device.rig_info(params)
+    f1, dt = info.f1_hz, info.dt_s
+    op = device.operating_point(params)
+    n = round(window_s / dt)
+    amp = amp_pu * info.v_base_v
+    out = np.empty((fp.size, 2, 2), dtype=complex)
+    t0 = time.process_time()
+    n_runs = -(-fp.size // tones_per_run)
+    for start in range(n_runs):
+        idx = np.arange(start, fp.size, n_runs)
+        chunk = fp[idx]
+        spec = []
+        for freqs in (chunk, 2 * f1 - chunk):
+            phasors = amp * np.exp(2j * np.pi * np.arange(freqs.size) * 0.618)
+            run = device.run_terminal(params, settle_s + window_s, dt=dt, tones_hz=freqs,
+                                      tone_phasors=phasors, t_record=settle_s, op=op)
+            t, v, i = run.t[-n:], run.v_ab[-n:], run.i_ab[-n:]
+            ph = np.exp(-2j * np.pi * np.outer(np.concatenate([chunk, 2 * f1 - chunk]), t))
+            spec.append((ph @ v / n, ph @ i / n))
+        m = chunk.size
+        (va, ia), (vb, ib) = spec     # entries [:m] at chunk, [m:] at the mirrors
+        vv = np.array([[va[:m], vb[:m]], [np.conj(va[m:]), np.conj(vb[m:])]])
+        ii = np.array([[ia[:m], ib[:m]], [np.conj(ia[m:]), np.conj(ib[m:])]])
+        out[idx] = np.moveaxis(ii, 2, 0) @ np.linalg.inv(np.moveaxis(vv, 2, 0))
+    return out, time.process_time() - t0
+
+
+def report_own_sweep(f_dq, y_ref, params, device) -> None:
+    f1 = params.base.f_hz
+    fp = f_dq + f1
+    y_sw, cpu = own_sweep(device, params, fp)
+    ss = device.terminal_state_space(params)
+    y_lin = dq_to_msd(ss.transfer(2j * np.pi * f_dq))
+    dev = np.linalg.norm(y_sw - y_lin, axis=(1, 2)) / np.linalg.norm(y_lin, axis=(1, 2))
+    print(f"\nown sweep (DEVICE.run_terminal + FFT, {fp.size} points, {cpu:.0f} s CPU):")
+    print(f"  vs our linearisation: worst {dev.max():.2e} of ||Y|| (median {np.median(dev):.2e})"
+          f" at fp {fp[np.argmax(dev)]:g} Hz")
+    print(line("  vs scan", errors(msd_to_dq(y_sw), y_ref)))
+
+
 def compare_sweep(path: Path, f_dq, y_ref, params, device) -> None:
     """Our sweep CSV against the scan and against our linearisation."""
     sw = read_csv(path)
@@ -128,6 +186,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario", default="vsc-2l-scr2")
     ap.add_argument("--sweep", type=Path, help="our sweep (MSD CSV) to compare as well")
+    ap.add_argument("--own-sweep", action="store_true",
+                    help="also sweep with the device rig and an FFT of our own")
     ap.add_argument("--figure", type=Path, help="write the Bode figure here (png, pdf, svg)")
     args = ap.parse_args(argv)
     if not (REF / "y_vsc_msd.csv").is_file():
@@ -161,6 +221,8 @@ def main(argv=None) -> int:
     print(f"operating point: PCC {op['v_pcc_ll_rms_kv']:.2f} kV, P {op['p_w'] / 1e6:.2f} MW, "
           f"Q {op['q_var'] / 1e6:.2f} Mvar (scan's power flow: 206.92 kV, 99.32 MW, "
           "6.62 Mvar)")
+    if args.own_sweep:
+        report_own_sweep(f_dq, y_ref, params, device)
     if args.sweep is not None:
         compare_sweep(args.sweep, f_dq, y_ref, params, device)
     if args.figure is not None:
