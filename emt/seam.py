@@ -159,6 +159,9 @@ class Device(Protocol):
         """The series branch from the terminal to the infinite bus
         (:class:`emt.network.SeriesBranch`)."""
 
+    # Optional: ``operating_checks(params, op) -> list[emt.checks.Check]``, the device's
+    # ratings and model-validity checks at its operating point (:mod:`emt.checks`).
+
 
 def device(kind: str) -> Device:
     """The ``DEVICE`` object of a device kind.

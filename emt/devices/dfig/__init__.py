@@ -74,6 +74,11 @@ class DfigDevice:
 
         return grid_state_matrix(params, op)
 
+    def operating_checks(self, params: Params, op=None):
+        from .ratings import operating_checks
+
+        return operating_checks(params, op)
+
     def network(self, params: Params) -> SeriesBranch:
         from .packing import network_rlc
 

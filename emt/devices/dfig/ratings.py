@@ -1,12 +1,12 @@
 """Ratings of the DFIG's converters and the validity of the averaged model at a point.
 
-:func:`check_operating_point` reports, at the solved equilibrium, the stator, rotor and
+:func:`operating_checks` reports, at the solved equilibrium, the stator, rotor and
 grid-side-converter (GSC) currents, the converters' AC voltages against the DC link
 (modulation index), the slip power and the speed, and one named warning per quantity that
 exceeds its rating (:class:`Ratings`) or leaves the range where the averaged model means
-anything. The warnings never stop a computation by themselves (the model solves a 5 pu
-operating point happily, which is the problem); ``strict=True`` turns them into an
-:class:`apsam.errors.InputError` (``--strict`` on the command line: exit 2).
+anything (:mod:`emt.checks` turns them into warnings, or errors with ``strict=True``). The
+warnings never stop a computation by themselves (the model solves a 5 pu operating point
+happily, which is the problem).
 
 Definitions (per unit on the machine base of :mod:`emt.devices.dfig.packing`; currents are peak
 space-vector magnitudes, so 1 pu is the machine's rated current):
@@ -31,14 +31,12 @@ import math
 
 import numpy as np
 
+from emt.checks import Check
 from emt.errors import InputError
 
 # .model and .packing (numba) are imported where used: the command line imports this
 # module for --strict, and `apsam --help` must not pay for numba.
 
-#: Relative slack on a limit, so that a point exactly at its rating (1 pu stator current
-#: at rated power, unity power factor and rated voltage) is not flagged by rounding.
-_SLACK = 1e-6
 
 
 def _r(default, unit, doc, source):
@@ -88,59 +86,13 @@ class Ratings:
             raise InputError("ratings.speed_min_pu must be below ratings.speed_max_pu")
 
 
-@dataclasses.dataclass(frozen=True)
-class Check:
-    """One quantity against its limit.
-
-    Attributes
-    ----------
-    name : str
-        ``stator_current``, ``rotor_current``, ``gsc_current``, ``slip_power``,
-        ``gsc_modulation``, ``rsc_modulation``, ``speed_range`` or ``dc_voltage``.
-    value : float
-        The quantity, in ``unit``.
-    limit : float or tuple
-        Its rating (a ``(low, high)`` range for the speed).
-    unit : str
-    what : str
-        What the quantity is, for the message.
-    """
-
-    name: str
-    value: float
-    limit: float | tuple
-    unit: str
-    what: str
-
-    @property
-    def ok(self) -> bool:
-        """True when the quantity is within its limit (with a relative slack of 1e-6)."""
-        if isinstance(self.limit, tuple):
-            lo, hi = self.limit
-            return lo * (1 - _SLACK) <= self.value <= hi * (1 + _SLACK)
-        return bool(self.value <= self.limit * (1 + _SLACK))
-
-    def message(self, where: str = "operating point") -> str:
-        """The warning text, starting with the check's name."""
-        u = "" if self.unit == "1" else f" {self.unit}"
-        if isinstance(self.limit, tuple):
-            lim = f"outside the range {self.limit[0]:g} .. {self.limit[1]:g}{u}"
-        else:
-            lim = f"exceeds its limit {self.limit:g}{u}"
-        return f"{self.name}: {self.what} {self.value:.4g}{u} {lim} ({where})"
-
-    def to_json(self) -> dict:
-        lim = list(self.limit) if isinstance(self.limit, tuple) else self.limit
-        return {"name": self.name, "value": float(self.value), "limit": lim,
-                "unit": self.unit, "ok": self.ok}
-
-
 def _mag(a, d, q):
     return np.hypot(a[..., d], a[..., q])
 
 
 def operating_checks(scenario, op=None, ratings: Ratings | None = None) -> list[Check]:
-    """Every :class:`Check` at the operating point of ``scenario`` (solved if not given)."""
+    """Every :class:`emt.checks.Check` at the operating point of ``scenario`` (a DFIG
+    Scenario or its Params; the point solved if not given)."""
     from . import model as m
     from .equilibrium import operating_point
     from .packing import bases
@@ -172,55 +124,6 @@ def operating_checks(scenario, op=None, ratings: Ratings | None = None) -> list[
         Check("speed_range", params.operating.speed_pu,
               (ratings.speed_min_pu, ratings.speed_max_pu), "pu", "rotor speed"),
     ]
-
-
-def check_operating_point(scenario, op=None, *, ratings: Ratings | None = None,
-                          strict: bool = False) -> list[str]:
-    """Named warnings of the operating point of ``scenario`` (empty when all is well).
-
-    Parameters
-    ----------
-    scenario : Scenario or Params
-    op : OperatingPoint, optional
-        The solved equilibrium (solved here if not given).
-    ratings : Ratings, optional
-        Limits (default :class:`Ratings`).
-    strict : bool
-        Raise instead of returning warnings.
-
-    Returns
-    -------
-    list of str
-        One message per exceeded limit, each starting with the check's name.
-
-    Raises
-    ------
-    InputError
-        With ``strict=True``, if any limit is exceeded (the message lists them all).
-    """
-    return operating_report(scenario, op, ratings=ratings, strict=strict)[1]
-
-
-def operating_report(scenario, op=None, *, ratings: Ratings | None = None,
-                     strict: bool = False) -> tuple[list[dict], list[str]]:
-    """``(checks, warnings)``: every check as JSON (name, value, limit, unit, ok) and the
-    named warnings of :func:`check_operating_point` (``strict`` as there)."""
-    checks = operating_checks(scenario, op, ratings)
-    found = [c.message() for c in checks if not c.ok]
-    if strict and found:
-        raise InputError("--strict: " + "; ".join(found))
-    return [c.to_json() for c in checks], found
-
-
-def format_checks(checks: list[dict]) -> str:
-    """One line of :func:`operating_report`'s checks: ``name value/limit unit``."""
-    parts = []
-    for c in checks:
-        lim = c["limit"]
-        lim = f"{lim[0]:g}..{lim[1]:g}" if isinstance(lim, list) else f"{lim:g}"
-        unit = "" if c["unit"] == "1" else f" {c['unit']}"
-        parts.append(f"{c['name']} {c['value']:.3g}{unit} (limit {lim}){'' if c['ok'] else ' !'}")
-    return ", ".join(parts)
 
 
 def run_extremes(x: np.ndarray, aux: np.ndarray, ratings: Ratings | None = None) -> dict:
@@ -268,30 +171,16 @@ def run_warnings(extremes: dict, ratings: Ratings | None = None) -> list[str]:
     return out
 
 
-def add_strict_option(parser) -> None:
-    """Add ``--strict`` (ratings warnings become errors, exit 2) to a subcommand."""
-    parser.add_argument("--strict", action="store_true",
-                        help="treat the operating point's ratings and validity warnings "
-                        "as errors (exit 2)")
+# The generic report and warnings of any device's checks live in emt.checks; re-exported
+# here for the callers that name this module.
+from emt.checks import (  # noqa: E402
+    add_strict_option,
+    check_operating_point,
+    format_checks,
+    operating_report,
+    scenario_warnings,
+)
 
-
-def scenario_warnings(scenario_or_name, overrides=(), *, strict: bool = False,
-                      op=None) -> list[str]:
-    """:func:`check_operating_point` of a scenario given as an object or name + overrides.
-
-    For command lines that hold only the scenario's name (``apsam sweep``, ``apsam assess
-    --scenario``). An operating point that cannot be solved gives no ratings warning here:
-    the command reports that failure itself.
-    """
-    from emt.scenario import load_scenario
-
-    scenario = scenario_or_name
-    if isinstance(scenario, str):
-        scenario = load_scenario(scenario, list(overrides))
-    try:
-        from .equilibrium import operating_point
-
-        op = operating_point(scenario) if op is None else op
-    except InputError:
-        return []
-    return check_operating_point(scenario, op, strict=strict)
+__all__ = ["Check", "Ratings", "add_strict_option", "check_operating_point", "format_checks",
+           "merge_extremes", "operating_checks", "operating_report", "run_extremes",
+           "run_warnings", "scenario_warnings"]
