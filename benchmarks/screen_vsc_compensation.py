@@ -19,6 +19,10 @@ impedance is infinite) with the grid ``apsam.grid.SeriesRLC(R, L, C)``. A dq eig
 ``sigma +- j w_d`` is the MSD zero pair ``sigma + j(w1 +- w_d)``; the critical pole is
 printed in the MSD (stationary) frame and as its dq frequency ``|f - f1|``.
 
+With the reference folder present (``../shared/reference/external/ztool-2lvsc``, read, never
+copied), the same APSAM screening of the PSCAD scan itself (``y_vsc_msd.csv``, the grid of
+``case.json``) is printed beside ours, with its boundary by bisection.
+
 The stability boundary is found by bisection on k (to 1e-4) for both truths and for the
 APSAM verdict (frozen). Unless ``--no-ringdown``: EMT runs at 35 % and 40 % (re-solved
 operating point, :data:`PULSE`), the growing mode fitted by the matrix pencil on the PCC
@@ -49,6 +53,7 @@ from emt.scenario import load_scenario  # noqa: E402
 #: A 10 ms pulse of +0.005 pu on the Q reference: it rings the modes down and leaves
 #: the operating point (and so the eigenvalues) as they were.
 PULSE = ("power.q_ref_pu=0.105@0.02", "power.q_ref_pu=0.1@0.03")
+REF = REPO.parent / "shared" / "reference" / "external" / "ztool-2lvsc"
 LEVELS = (0.0, 0.1, 0.2, 0.3, 0.31, 0.32, 0.33, 0.35, 0.4, 0.5, 0.6)
 
 
@@ -130,6 +135,30 @@ def pole_text(cp, f1) -> str:
     return f"{cp.real:+.3f}{cp.imag:+.2f}j 1/s (fp {f:.2f} Hz, dq {abs(f - f1):.2f} Hz)"
 
 
+def scan_screening(levels, f1: float) -> None:
+    """APSAM on the PSCAD scan (frozen by construction) per level, and its boundary."""
+    import json
+
+    from apsam.io import read_csv
+
+    case = json.loads((REF / "case.json").read_text())
+    y = read_csv(REF / "y_vsc_msd.csv")
+    r, ell = case["grid"]["R_ohm"], case["grid"]["L_H"]
+    w1 = 2 * math.pi * f1
+
+    def run(k):
+        c = 1.0 / (k * w1 ** 2 * ell) if k > 0 else None
+        return assess(y, SeriesRLC(r, ell, c))
+
+    print("\nAPSAM on the PSCAD scan (Z-tool's data, frozen operating point):")
+    for k in levels:
+        res = run(k)
+        print(f"  {k:.2f}: {'stable' if res.stable else 'UNSTABLE'} rhp={res.rhp_zeros} "
+              f"{'' if res.resolved else '(unresolved) '}{pole_text(res.critical_pole, f1)}")
+    b = bisect(lambda k: run(k).stable, 0.1, 0.6, 1e-3)
+    print(f"  boundary (APSAM verdict on the scan): {b[0]:.4f}..{b[1]:.4f}")
+
+
 def ringdown(device, params, k: float) -> None:
     """EMT at level k (re-solved) against the eigenvalue and APSAM's pole."""
     p = at_level(params, k)
@@ -192,6 +221,8 @@ def main(argv=None) -> int:
           f"{truth(device, params, b_f[1], ss0).imag / (2 * math.pi):.2f} Hz dq")
     print(f"boundary (APSAM verdict, frozen OP):  {b_a[0]:.4f}..{b_a[1]:.4f} "
           "(published: 0.31..0.32)")
+    if (REF / "y_vsc_msd.csv").is_file():
+        scan_screening(levels, f1)
     if not args.no_ringdown:
         print("\nringdowns (re-solved operating point):")
         for k in (0.35, 0.40):

@@ -30,10 +30,18 @@ from .params import Params, bases
 
 #: Relative step of the central differences (of each state's scale).
 FD_STEP = 1e-6
-#: Settling time of a perturbed terminal-rig run before its FFT window, s: the slowest
-#: terminal-rig eigenvalue is about -6.4 1/s (the Q/V droop's 0.25 s low-pass with the Q
-#: loop), so 1.5 s leaves exp(-9.6) = 7e-5 of a transient.
+#: Settling time of a perturbed terminal-rig run before its FFT window, s. The slowest
+#: terminal-rig eigenvalues, a pair at -3.14 1/s, sit on the current PI's zero
+#: ``-ki/kp`` and are barely excited; the next are -7.8 and -23 1/s (droop and outer
+#: loops), exp(-7.8 x 1.5) = 8e-6. Measured (benchmarks/bench_vsc_pscad.py --own-sweep,
+#: 384 points): the same worst error against the linearisation with 1.5 and 3 s.
 SETTLE_S = 1.5
+
+#: CPU s per terminal-rig step with one tone, and per further tone: 0.28 us and below the
+#: measurement's resolution (best of 3 runs of 1 s at 5 us with 1 and 20 tones, 2-core
+#: machine shared with other work; 3 ns kept as the DFIG's figure).
+STEP_CPU_S = 2.8e-7
+TONE_CPU_S = 3e-9
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,7 +158,7 @@ class Vsc2l:
         dt = float(params.solver.dt_s)
         return RigInfo(f1_hz=params.base.f_hz, v_base_v=bases(params).v_pcc_peak, dt_s=dt,
                        dt_max_s=self.dt_max(params), settle_s=SETTLE_S,
-                       step_cpu_s=4e-7, tone_cpu_s=3e-9)
+                       step_cpu_s=STEP_CPU_S, tone_cpu_s=TONE_CPU_S)
 
     @staticmethod
     def dt_max(params: Params) -> float:
