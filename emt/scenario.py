@@ -2,7 +2,7 @@
 overrides.
 
 A scenario file has an optional ``[scenario]`` table (``name``, ``description`` and
-``device``, the device kind of :data:`emt.seam.DEVICE_MODULES`; ``"dfig"`` when absent), one
+``device``, the ``kind`` of a device in ``emt/devices``; ``"dfig"`` when absent), one
 table per parameter group of that device (the DFIG's: ``[machine]``, ``[rsc]``, ``[gsc]``,
 ``[dclink]``, ``[pll]``, ``[grid]``, ``[operating]``, ``[solver]``) and a ``[notes]`` table
 of strings that document each assumption (printed by ``apsam linearize``). Missing fields
@@ -53,7 +53,7 @@ class Scenario:
     description : str
         One line from the file's ``[scenario]`` table.
     kind : str
-        Device kind (:data:`emt.seam.DEVICE_MODULES`).
+        Device kind (:func:`emt.seam.device_modules`).
     """
 
     name: str

@@ -3,10 +3,10 @@ sweep rig, the linearisation, validation, studies and calibration can use it unc
 
 A device is a sub-package ``emt.devices.<name>`` whose ``DEVICE`` object implements
 :class:`Device`, plus one scenario file ``emt/scenarios/<scenario>.toml`` whose
-``[scenario]`` table says ``device = "<kind>"``. Registering it is one line in
-:data:`DEVICE_MODULES`. The DFIG (``emt.devices.dfig``), the sweep tests' exact toy
-(``emt.devices.toy``) and the grid-following 2-level VSC (``emt.devices.vsc2l``) are such
-devices.
+``[scenario]`` table says ``device = "<kind>"`` (``DEVICE.kind``); :func:`device` finds it
+by that kind, so nothing else needs an edit. The DFIG (``emt.devices.dfig``), the sweep
+tests' exact toy (``emt.devices.toy``) and the grid-following 2-level VSC
+(``emt.devices.vsc2l``) are such devices.
 
 Conventions every device follows (they are what the sweep and ``apsam`` assume):
 
@@ -27,7 +27,9 @@ Conventions every device follows (they are what the sweep and ``apsam`` assume):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
+import pkgutil
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol
 
@@ -35,12 +37,8 @@ import numpy as np
 
 from .errors import InputError
 
-#: Device kind (the scenario's ``[scenario] device``) -> module defining ``DEVICE``.
-DEVICE_MODULES = {
-    "dfig": "emt.devices.dfig",
-    "toy": "emt.devices.toy",
-    "vsc-2l": "emt.devices.vsc2l",
-}
+#: Package holding one sub-package per device.
+DEVICES_PACKAGE = "emt.devices"
 
 #: Kind of a scenario file without ``[scenario] device`` (every file before the seam).
 DEFAULT_KIND = "dfig"
@@ -163,15 +161,32 @@ class Device(Protocol):
     # ratings and model-validity checks at its operating point (:mod:`emt.checks`).
 
 
+@functools.cache
+def device_modules() -> dict[str, str]:
+    """``{kind: module}`` of every device sub-package in :data:`DEVICES_PACKAGE` (each
+    imported once to read ``DEVICE.kind``; a device package imports no numba)."""
+    pkg = importlib.import_module(DEVICES_PACKAGE)
+    out = {}
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if not info.ispkg:
+            continue
+        name = f"{DEVICES_PACKAGE}.{info.name}"
+        dev = getattr(importlib.import_module(name), "DEVICE", None)
+        if dev is not None:
+            out[dev.kind] = name
+    return out
+
+
 def device(kind: str) -> Device:
     """The ``DEVICE`` object of a device kind.
 
     Raises
     ------
     InputError
-        If the kind is not registered.
+        If no device sub-package declares that kind.
     """
-    module = DEVICE_MODULES.get(kind)
+    modules = device_modules() if kind != DEFAULT_KIND else {DEFAULT_KIND: "emt.devices.dfig"}
+    module = modules.get(kind)
     if module is None:
-        raise InputError(f"unknown device {kind!r} (devices: {', '.join(DEVICE_MODULES)})")
+        raise InputError(f"unknown device {kind!r} (devices: {', '.join(sorted(modules))})")
     return importlib.import_module(module).DEVICE
