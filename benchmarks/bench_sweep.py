@@ -93,7 +93,7 @@ def ivp_runner(scenario, t_end, *, dt, tones_hz, tone_phasors, t_record=0.0, dec
     from scipy.integrate import solve_ivp
 
     import emt
-    from emt import model as m
+    from emt.devices.dfig import model as m
 
     op = emt.operating_point(scenario) if op is None else op
     p = np.ascontiguousarray(op.p_device, dtype=float)
@@ -142,8 +142,8 @@ def _err(resp, device, exclude_hz=None) -> float:
 
 def kernel_speed(rig, n_tones: int, t_sim: float = 2.0, dt: float = 20e-6) -> float:
     """Simulated s per CPU s of ``emt.devices.dfig.kernel.run_device`` with ``n_tones`` tones."""
-    from emt import kernel
-    from emt import model as m
+    from emt.devices.dfig import kernel
+    from emt.devices.dfig import model as m
     from emt.devices.dfig.packing import state_scales
 
     op = rig.op
