@@ -40,7 +40,7 @@ def register(subparsers):
 
 def run(args) -> int:
     from .report import check_target, write_report
-    from .reproduce import StudyConfig, run_study
+    from .reproduce import StudyConfig, run_reproduction
 
     check_workers(args)
     if args.scheduler is not None and args.executor != "dask":
@@ -48,7 +48,7 @@ def run(args) -> int:
     check_target(args.out, args.force)  # fail before the study, not after it
     config = StudyConfig(quick=args.quick, workers=args.workers, executor=args.executor,
                          scheduler=args.scheduler, seed_tables=args.seed_tables)
-    study = run_study(config)
+    study = run_reproduction(config)
     paths = write_report(study, args.out, force=args.force)
     print(f"wrote {paths['report']}, {paths['results']} and {len(paths['figures'])} figures "
           f"({study.results['timing']['total_s']:.1f} s)", file=sys.stderr)

@@ -1,4 +1,5 @@
-"""Markdown report, figures and ``results.json`` of a reproduced study (:mod:`apsam.app.reproduce`).
+"""Markdown report, figures and ``results.json`` of a reproduced study
+(:mod:`apsam.app.reproduce`; the figures: :mod:`apsam.app.report_figures`).
 
 Every number printed in ``report.md`` is formatted from ``Study.results`` (the content of
 ``results.json``); the only other source is the seed's tables, read at run time and cited
@@ -13,11 +14,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
+from apsam.app.report_figures import figure_key, make_figures
+from apsam.app.reproduce_cases import CaseKey, Section, hil_key, sim_key
 from apsam.errors import InputError
-from apsam.plots import plot_dt_curves, plot_gnc, plot_idta, plot_trajectory
-from apsam.app.plots_validation import plot_phase_current
 
 REPORT_NAME = "report.md"
 RESULTS_NAME = "results.json"
@@ -108,78 +108,12 @@ def _seed_missing(res) -> bool:
 
 
 # --------------------------------------------------------------------------------------------
-# Figures (drawn from the study's artifacts)
-# --------------------------------------------------------------------------------------------
-
-
-def _save(fig: Figure, outdir: Path, name: str) -> str:
-    fig.savefig(outdir / f"{name}.png", dpi=110)
-    return f"{name}.png"
-
-
-def _grid_of_idta(assessments: dict, names, titles) -> Figure:
-    n = len(names)
-    fig = Figure(figsize=(4.2 * min(n, 3), 3.4 * math.ceil(n / 3)))
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.1, top=0.9, wspace=0.35, hspace=0.5)
-    for k, (name, title) in enumerate(zip(names, titles, strict=True)):
-        ax = fig.add_subplot(math.ceil(n / 3), min(n, 3), k + 1)
-        a = assessments[name]
-        plot_idta(a, ax=ax)
-        ax.set_title(f"{title}: {'stable' if a.stable else 'unstable'}, {a.rhp_zeros} RHP "
-                     f"zero(s)" + ("" if a.resolved else " (not resolved)"), fontsize=9)
-        ax.legend().remove()
-    return fig
-
-
-def make_figures(study, outdir: Path) -> dict:
-    """Write the report's PNG figures; returns name -> file name."""
-    from .validation import result_envelope
-
-    art = study.artifacts
-    asm = art["assessments"]
-    figs = {}
-    for name, a in asm.items():
-        if not name.startswith("sim-"):
-            continue
-        cp = a.critical_pole
-        zoom = (None, None) if cp is None else (cp.freq_hz - 10.0, cp.freq_hz + 10.0)
-        figs[f"{name}-dt"] = _save(plot_dt_curves(a, fmin_hz=zoom[0], fmax_hz=zoom[1]),
-                                   outdir, f"{name}-dt")
-        figs[f"{name}-traj"] = _save(plot_trajectory(a, fmin_hz=zoom[0], fmax_hz=zoom[1]),
-                                     outdir, f"{name}-trajectory")
-        figs[f"{name}-idta"] = _save(plot_idta(a), outdir, f"{name}-idta")
-        if a.gnc is not None:
-            figs[f"{name}-gnc"] = _save(plot_gnc(a.gnc, radius=3.0), outdir, f"{name}-gnc")
-    hil = [n for n in asm if n.startswith("hil-")]
-    if hil:
-        figs["hil-idta"] = _save(_grid_of_idta(asm, hil, [n.replace("hil-cs", "Cs = ") + " uF"
-                                                          for n in hil]), outdir, "hil-idta")
-    wind = [n for n in asm if n.startswith("wind-")]
-    if wind:
-        figs["wind-idta"] = _save(_grid_of_idta(asm, wind, [n.replace("wind-", "") + " m/s"
-                                                            for n in wind]), outdir,
-                                  "wind-idta")
-    for key in ("appendix-a-with", "appendix-a-without"):
-        if key in asm:
-            figs[key] = _save(plot_idta(asm[key]), outdir, key)
-    for key in ("form-impedance-krp0.15", "form-impedance-krp0.1"):
-        if key in asm:
-            figs[key] = _save(plot_idta(asm[key]), outdir, key)
-    for name, v in art["validations"].items():
-        env = result_envelope(v)
-        t_ev = v.excitation.events[0].t if v.excitation.events else None
-        fig = plot_phase_current(v.t, v.i_a, envelope=env, window=v.ringdown.window,
-                                 t_event=t_ev, title=f"{name}: {v.excitation.label}")
-        figs[f"{name}-td"] = _save(fig, outdir, f"{name}-phase-a")
-    return figs
-
-
-# --------------------------------------------------------------------------------------------
 # Sections
 # --------------------------------------------------------------------------------------------
 
 
-def _img(figs, key, caption) -> list[str]:
+def _img(figs, case: CaseKey, kind: str, caption: str) -> list[str]:
+    key = figure_key(case, kind)
     return [f"![{caption}]({figs[key]})", ""] if key in figs else []
 
 
@@ -220,12 +154,12 @@ def _s1(res, figs) -> list[str]:
             "seed's method anchors at the least-|D| sample, which may be the mirror branch "
             "(`2 f1 - f`); its zero is shown on the seed's branch.", ""]
     for c in s["cases"]:
-        name = f"sim-krp{c['krp']}"
-        out += _img(figs, f"{name}-dt", f"DT curves, Krp {c['krp']}")
-        out += _img(figs, f"{name}-traj", f"D trajectory, Krp {c['krp']}")
-        out += _img(figs, f"{name}-idta", f"IDTA, Krp {c['krp']}")
-        out += _img(figs, f"{name}-td", f"phase-A current, Krp step to {c['krp']}")
-        out += _img(figs, f"{name}-gnc", f"GNC eigenloci, Krp {c['krp']}")
+        key = sim_key(c["krp"])
+        out += _img(figs, key, "dt", f"DT curves, Krp {c['krp']}")
+        out += _img(figs, key, "traj", f"D trajectory, Krp {c['krp']}")
+        out += _img(figs, key, "idta", f"IDTA, Krp {c['krp']}")
+        out += _img(figs, key, "td", f"phase-A current, Krp step to {c['krp']}")
+        out += _img(figs, key, "gnc", f"GNC eigenloci, Krp {c['krp']}")
     return out
 
 
@@ -272,9 +206,9 @@ def _s3(res, figs) -> list[str]:
             "; compare the rows above). A \"not resolved\" verdict "
             "repeats the assessment's own warning (e.g. the GNC count differs from the D "
             "winding next to the capacitor's axis poles).", ""]
-    out += _img(figs, "hil-idta", "IDTA, HIL-like case")
+    out += _img(figs, CaseKey(Section.HIL), "idta", "IDTA, HIL-like case")
     for c in s["cases"]:
-        out += _img(figs, f"hil-cs{c['cs_uf']:g}-td", f"phase-A current, Cs step to "
+        out += _img(figs, hil_key(c["cs_uf"]), "td", f"phase-A current, Cs step to "
                     f"{c['cs_uf']:g} uF")
     return out
 
@@ -358,8 +292,10 @@ def _s6(res, figs) -> list[str]:
             "margin from the seed's (the model differences of section 1), so the direction "
             "of the misjudgment need not match; the point of the appendix, that the "
             "off-diagonal terms can decide the verdict, is tested on our numbers here.", ""]
-    out += _img(figs, "appendix-a-with", "IDTA with the off-diagonal admittance")
-    out += _img(figs, "appendix-a-without", "IDTA without the off-diagonal admittance")
+    out += _img(figs, CaseKey(Section.APPENDIX_A, variant="with"), "idta",
+                "IDTA with the off-diagonal admittance")
+    out += _img(figs, CaseKey(Section.APPENDIX_A, variant="without"), "idta",
+                "IDTA without the off-diagonal admittance")
     return out
 
 
@@ -395,7 +331,8 @@ def _s7(res, figs) -> list[str]:
         out += [f"- Krp {c['krp']}: " + " ".join(notes)]
     out += [""]
     for c in s["cases"]:
-        out += _img(figs, f"form-impedance-krp{c['krp']}", f"IDTA, impedance form, Krp "
+        out += _img(figs, CaseKey(Section.FORM, c["krp"], "impedance"), "idta",
+                    f"IDTA, impedance form, Krp "
                     f"{c['krp']}")
     return out
 
@@ -421,7 +358,7 @@ def _s8(res, figs) -> list[str]:
     out += ["The seed gives no turbine data and no numbers for this figure, only verdicts; "
             "ours follow from the assumed turbine (emt/wind.py docstring) and our model. "
             "Compare the trend: lower wind, lower power and speed, smaller margin.", ""]
-    out += _img(figs, "wind-idta", "IDTA per wind speed")
+    out += _img(figs, CaseKey(Section.WIND), "idta", "IDTA per wind speed")
     return out
 
 
