@@ -19,9 +19,11 @@ impedance is infinite) with the grid ``apsam.grid.SeriesRLC(R, L, C)``. A dq eig
 ``sigma +- j w_d`` is the MSD zero pair ``sigma + j(w1 +- w_d)``; the critical pole is
 printed in the MSD (stationary) frame and as its dq frequency ``|f - f1|``.
 
-With the reference folder present (``../shared/reference/external/ztool-2lvsc``, read, never
-copied), the same APSAM screening of the PSCAD scan itself (``y_vsc_msd.csv``, the grid of
-``case.json``) is printed beside ours, with its boundary by bisection.
+With ``--sweep y.csv`` (our sweep, ``apsam sweep --scenario vsc-2l-scr2 --out y.csv``, at
+the uncompensated operating point): APSAM on it per level and its boundary, what
+``apsam assess y.csv --r R --l L --c C`` gives. With the reference folder present
+(``../shared/reference/external/ztool-2lvsc``, read, never copied), the same screening of
+the PSCAD scan itself (``y_vsc_msd.csv``, the grid of ``case.json``).
 
 The stability boundary is found by bisection on k (to 1e-4) for both truths and for the
 APSAM verdict (frozen). Unless ``--no-ringdown``: EMT runs at 35 % and 40 % (re-solved
@@ -32,6 +34,7 @@ current (dq, 0.2-1.5 s) against the eigenvalue and the APSAM pole.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -135,28 +138,24 @@ def pole_text(cp, f1) -> str:
     return f"{cp.real:+.3f}{cp.imag:+.2f}j 1/s (fp {f:.2f} Hz, dq {abs(f - f1):.2f} Hz)"
 
 
-def scan_screening(levels, f1: float) -> None:
-    """APSAM on the PSCAD scan (frozen by construction) per level, and its boundary."""
-    import json
-
+def data_screening(label: str, path: Path, r: float, ell: float, levels, f1: float) -> None:
+    """APSAM on measured admittance data (frozen by construction) per level, boundary."""
     from apsam.io import read_csv
 
-    case = json.loads((REF / "case.json").read_text())
-    y = read_csv(REF / "y_vsc_msd.csv")
-    r, ell = case["grid"]["R_ohm"], case["grid"]["L_H"]
+    y = read_csv(path)
     w1 = 2 * math.pi * f1
 
     def run(k):
         c = 1.0 / (k * w1 ** 2 * ell) if k > 0 else None
         return assess(y, SeriesRLC(r, ell, c))
 
-    print("\nAPSAM on the PSCAD scan (Z-tool's data, frozen operating point):")
+    print(f"\nAPSAM on {label} ({path.name}, frozen operating point):")
     for k in levels:
         res = run(k)
         print(f"  {k:.2f}: {'stable' if res.stable else 'UNSTABLE'} rhp={res.rhp_zeros} "
               f"{'' if res.resolved else '(unresolved) '}{pole_text(res.critical_pole, f1)}")
     b = bisect(lambda k: run(k).stable, 0.1, 0.6, 1e-3)
-    print(f"  boundary (APSAM verdict on the scan): {b[0]:.4f}..{b[1]:.4f}")
+    print(f"  boundary (APSAM verdict): {b[0]:.4f}..{b[1]:.4f}")
 
 
 def ringdown(device, params, k: float) -> None:
@@ -191,6 +190,7 @@ def main(argv=None) -> int:
     ap.add_argument("--levels", default=",".join(str(k) for k in LEVELS))
     ap.add_argument("--set", action="append", default=[], help="group.field=value")
     ap.add_argument("--no-ringdown", action="store_true")
+    ap.add_argument("--sweep", type=Path, help="our sweep (MSD CSV) to screen as well")
     args = ap.parse_args(argv)
     sc = load_scenario(args.scenario, overrides=tuple(args.set))
     device, params = sc.device, sc.params
@@ -221,8 +221,13 @@ def main(argv=None) -> int:
           f"{truth(device, params, b_f[1], ss0).imag / (2 * math.pi):.2f} Hz dq")
     print(f"boundary (APSAM verdict, frozen OP):  {b_a[0]:.4f}..{b_a[1]:.4f} "
           "(published: 0.31..0.32)")
+    br = device.network(params)
+    if args.sweep is not None:
+        data_screening("our sweep", args.sweep, br.r_ohm, br.l_h, levels, f1)
     if (REF / "y_vsc_msd.csv").is_file():
-        scan_screening(levels, f1)
+        case = json.loads((REF / "case.json").read_text())
+        data_screening("the PSCAD scan", REF / "y_vsc_msd.csv", case["grid"]["R_ohm"],
+                       case["grid"]["L_H"], levels, f1)
     if not args.no_ringdown:
         print("\nringdowns (re-solved operating point):")
         for k in (0.35, 0.40):

@@ -199,3 +199,15 @@ def test_exact_admittance_matches_the_pscad_scan(params, op):
     for k in (0, 1):
         diag = np.abs(y[:, k, k] - y_ref[:, k, k]) / np.abs(y_ref[:, k, k])
         assert np.median(diag) <= 0.02
+
+
+def test_project_sweep_runs_the_device_through_the_seam(params, op):
+    """``sweep.run_sweep`` on the scenario name (the device's rig through the seam) gives
+    the exact admittance to 1e-3 of ||Y|| (the issue's acceptance; measured 2e-5)."""
+    import sweep
+
+    res = sweep.run_sweep("vsc-2l-scr2", [7.0, 53.0, 93.0, -230.0, 450.0], workers=1)
+    ss = DEV.terminal_state_space(params, op)
+    y_ex = dq_to_msd(ss.transfer(2j * np.pi * (np.asarray(res.freq_hz) - res.f1_hz)))
+    err = np.linalg.norm(res.matrix - y_ex, axis=(1, 2)) / np.linalg.norm(y_ex, axis=(1, 2))
+    assert np.all(err <= 1e-3), err
