@@ -16,7 +16,8 @@ frequencies and f1: 2 s at 0.5 Hz).
 
 Every measured point is kept and reused: a new frequency whose mirror ``2 f1 - f`` was
 measured already is filled by the mirror relation ``Y(2 f1 - f) = P conj(Y(f)) P`` without
-a run (design.md item 2), and a round measures only frequencies not measured before.
+a run (seed eq. 7, :func:`apsam.msd.mirror_matrix`), and a round measures only frequencies
+not measured before.
 
 When ``max_points`` stops the refinement, or the finest step is reached with the criteria
 not met, the result says so (``meta["adaptive"]["converged"] = False`` and a reason) and a
@@ -36,9 +37,10 @@ from pathlib import Path
 import numpy as np
 
 from apsam.app import models
+from apsam.app.branches import mirror_omega
 from apsam.app.models import run_sweep
 from apsam.errors import InputError
-from apsam.msd import mirror_matrix
+from apsam.msd import mirror_freq, mirror_matrix
 from apsam.response import FrequencyResponse
 from sweep.plan import make_plan, to_fraction, uniform_plan
 from sweep.rig import Rig, as_rig
@@ -146,8 +148,7 @@ def _moved(prev, cur, f1_hz: float) -> tuple[float, float]:
     the mirror ``2 w1 - omega`` too (the two zeros of an MSD pair are the same mode)."""
     if prev is None or cur is None:
         return math.inf, math.inf
-    w2 = 4.0 * math.pi * f1_hz
-    dw = min(abs(cur[1] - prev[1]), abs(cur[1] - (w2 - prev[1])))
+    dw = min(abs(cur[1] - prev[1]), abs(cur[1] - mirror_omega(prev[1], f1_hz)))
     return abs(cur[0] - prev[0]), dw
 
 
@@ -226,127 +227,178 @@ def adaptive_sweep(scenario_or_runner, *, tol_sigma: float = DEFAULT_TOL_SIGMA,
     rig = as_rig(scenario_or_runner, overrides)
     if grid is None:
         grid = default_grid(rig)
-    if not (tol_sigma > 0 and tol_omega > 0):
-        raise InputError(f"--tol-sigma and --tol-omega must be > 0, got {tol_sigma}, "
-                         f"{tol_omega}")
-    if max_points is not None and max_points < 16:
-        raise InputError(f"--max-points must be at least 16 (an assessment needs them), got "
-                         f"{max_points}")
+    _check_settings(tol_sigma, tol_omega, max_points)
     f1 = to_fraction(repr(float(rig.f1_hz)))
     df_min = to_fraction(df_min_hz, "df_min")
     base = uniform_plan(df0_hz, fmin_hz, fmax_hz, f1)
     lo, hi = base.freqs[0], base.freqs[-1]
     if df_min <= 0:
         raise InputError(f"df_min must be positive, got {df_min}")
-
-    mats: dict[Fraction, np.ndarray] = {}
-    history: list[dict] = []
-    first_meta: dict = {}
-    total_runs = 0
     new = list(base.freqs)
     if max_points is not None and len(new) > max_points:
         raise InputError(f"--max-points {max_points} is below the {len(new)} points of the "
                          f"initial plan (df0 = {df0_hz} Hz over [{lo}, {hi}] Hz)")
+    st = _Rounds(rig, f1, dict(checkpoint_prefix=checkpoint_prefix, resume=resume,
+                               quiet=quiet, seed=seed, **sweep_kw))
     prev = None
     converged, reason = False, ""
-    failed: list[dict] = []
     for rnd in range(max_rounds + 1):
         t0 = time.perf_counter()
-        # fill by the mirror relation what is known already; measure the rest
-        mirrored = [f for f in new if (2 * f1 - f) in mats]
-        for f in mirrored:
-            mats[f] = mirror_matrix(mats[2 * f1 - f])
-        to_measure = [f for f in new if f not in mats]
-        n_runs = 0
-        if to_measure:
-            ck = (None if checkpoint_prefix is None
-                  else Path(f"{checkpoint_prefix}.r{rnd}.partial.jsonl"))
-            y = run_sweep(rig, make_plan(to_measure, f1, f"adaptive round {rnd}"),
-                          checkpoint=ck, resume=resume, quiet=quiet, seed=seed + rnd,
-                          **sweep_kw)
-            if not first_meta:
-                first_meta = dict(y.meta)
-            n_runs = int(y.meta["runs"]["n_runs"])
-            failed.extend(y.meta.get("failed", []))
-            for fr, m in zip(y.freq_hz, y.matrix, strict=True):
-                mats[to_fraction(repr(float(fr)))] = m
-        total_runs += n_runs
-        measured = sorted(mats)
-        resp = _merge(measured, mats, rig.f1_hz, {})
-        a = assess(resp, grid, form=form)
+        mirrored, to_measure, n_runs = st.measure(rnd, new)
+        measured = sorted(st.mats)
+        a = assess(_merge(measured, st.mats, rig.f1_hz, {}), grid, form=form)
         cur = _estimate(a)
         ds, dw = _moved(prev, cur, rig.f1_hz)
-        cp = a.critical_pole
-        history.append({
-            "round": rnd,
-            "finest_df_hz": str(min(b - a for a, b in itertools.pairwise(measured))),
-            "points_added": len(new), "measured": len(to_measure), "mirrored": len(mirrored),
-            "runs": n_runs, "n_points": len(measured),
-            "sigma": None if cp is None else float(cp.real),
-            "omega": None if cp is None else float(cp.imag),
-            "freq_hz": None if cp is None else float(cp.imag / (2 * math.pi)),
-            "d_sigma": None if not np.isfinite(ds) else ds,
-            "d_omega": None if not np.isfinite(dw) else dw,
-            "stable": bool(a.stable), "rhp_zeros": int(a.rhp_zeros),
-            "resolved": bool(a.resolved),
-            "unresolved": [[u.fmin_hz, u.fmax_hz] for u in a.unresolved],
-            "wall_s": time.perf_counter() - t0,
-        })
+        st.history.append(_round_record(rnd, measured, len(new), len(mirrored),
+                                        len(to_measure), n_runs, a, ds, dw, t0))
         if a.resolved and ds < tol_sigma and dw < tol_omega:
             converged, reason = True, (f"resolved and the critical-zero estimate moved by "
                                        f"{ds:.3g} 1/s, {dw:.3g} rad/s (< {tol_sigma}, "
                                        f"{tol_omega})")
             break
         prev = cur
-        centres = []
-        if cp is not None:
-            fc = cp.imag / (2 * math.pi)
-            centres = [fc, 2 * float(f1) - fc]
-        if not a.resolved and not a.unresolved:
-            # not resolved for a reason with no interval attached (the GNC cross-check
-            # disagrees with the trajectory, a sign mismatch of the critical pole): with a
-            # series C the eigenloci run to infinity at the axis poles and need the densest
-            # sampling there (measured on paper-hil: 0.25 Hz within 10 Hz of 0 and 100 Hz
-            # made the GNC agree, 0.5 Hz over (-100, 200) Hz did not)
-            pole_fn = getattr(grid, "axis_poles_hz", None)
-            centres += [float(p) for p in (pole_fn(float(f1)) if pole_fn else ())]
         new = refinement_points(measured, [(u.fmin_hz, u.fmax_hz) for u in a.unresolved],
-                                centres, df_min=df_min, fmin=lo, fmax=hi, f1=f1)
-        if not new:
-            if cp is None:
-                reason = ("no critical-zero estimate (the estimator found no zero near the "
-                          "axis to refine around); verdict "
-                          + ("resolved" if a.resolved else "not resolved"))
-            else:
-                reason = ("the finest step was reached where refinement is asked for, but "
-                          + ("the verdict is not resolved" if not a.resolved else
-                             f"the estimate still moved by {ds:.3g} 1/s, {dw:.3g} rad/s"))
+                                _centres(a, grid, f1), df_min=df_min, fmin=lo, fmax=hi, f1=f1)
+        reason, new = _next_round(new, a, ds, dw, rnd == max_rounds, max_rounds, max_points,
+                                  len(measured))
+        if reason:
             break
-        if rnd == max_rounds:
-            reason = f"max_rounds = {max_rounds} reached"
-            break
-        if max_points is not None:
-            room = max_points - len(measured)
-            if room <= 0:
-                reason = f"max_points = {max_points} reached"
-                break
-            new = new[:room]
-    final = _merge(sorted(mats), mats, rig.f1_hz, {})
+    final = _merge(sorted(st.mats), st.mats, rig.f1_hz, {})
     if not converged:
         warnings.warn(f"adaptive sweep not converged: {reason}", stacklevel=2)
-    meta = dict(first_meta)
-    meta["plan"] = {"name": f"adaptive df0={df0_hz} df_min={df_min} fmin={lo} fmax={hi}",
-                    "n": len(final), "f1_hz": str(f1), "resolution_hz": str(df_min),
-                    "excluded": list(base.to_meta()["excluded"])}
-    meta["runs"] = {"n_runs": total_runs, "per_round": [h["runs"] for h in history]}
-    meta["failed"] = failed
-    meta["adaptive"] = {
+    settings = {
         "tol_sigma": float(tol_sigma), "tol_omega": float(tol_omega),
         "max_points": max_points, "max_rounds": max_rounds, "df0_hz": str(Fraction(df0_hz)),
         "df_min_hz": str(df_min), "form": form,
         "grid": grid.describe() if hasattr(grid, "describe") else type(grid).__name__,
-        "converged": converged, "reason": reason, "history": history,
-        "n_points": len(final), "n_measured": sum(h["measured"] for h in history),
-        "n_mirrored": sum(h["mirrored"] for h in history),
+        "converged": converged, "reason": reason}
+    plan = {"name": f"adaptive df0={df0_hz} df_min={df_min} fmin={lo} fmax={hi}",
+            "n": len(final), "f1_hz": str(f1), "resolution_hz": str(df_min),
+            "excluded": list(base.to_meta()["excluded"])}
+    return final.replace(meta=st.meta(plan, settings, len(final)))
+
+
+def _check_settings(tol_sigma: float, tol_omega: float, max_points: int | None) -> None:
+    if not (tol_sigma > 0 and tol_omega > 0):
+        raise InputError(f"--tol-sigma and --tol-omega must be > 0, got {tol_sigma}, "
+                         f"{tol_omega}")
+    if max_points is not None and max_points < 16:
+        raise InputError(f"--max-points must be at least 16 (an assessment needs them), got "
+                         f"{max_points}")
+
+
+class _Rounds:
+    """What the rounds of one adaptive sweep have measured: every point's matrix (exact
+    frequency -> 2x2), the history, the first sweep's meta, the runs and failures."""
+
+    def __init__(self, rig: Rig, f1: Fraction, sweep_kw: dict):
+        self.rig, self.f1 = rig, f1
+        self.checkpoint_prefix = sweep_kw.pop("checkpoint_prefix")
+        self.sweep_kw = sweep_kw
+        self.mats: dict[Fraction, np.ndarray] = {}
+        self.history: list[dict] = []
+        self.first_meta: dict = {}
+        self.total_runs = 0
+        self.failed: list[dict] = []
+
+    def measure(self, rnd: int, new: list[Fraction]):
+        """Round ``rnd``: fill by the mirror relation what is known already (``Y(2 f1 - f) =
+        P conj(Y(f)) P``, :func:`apsam.msd.mirror_matrix`), measure the rest. Returns
+        ``(mirrored, measured, runs)`` of the round."""
+        f1 = self.f1
+        mirrored = [f for f in new if (2 * f1 - f) in self.mats]
+        for f in mirrored:
+            self.mats[f] = mirror_matrix(self.mats[2 * f1 - f])
+        to_measure = [f for f in new if f not in self.mats]
+        n_runs = 0
+        if to_measure:
+            kw = dict(self.sweep_kw)
+            seed = kw.pop("seed")
+            ck = (None if self.checkpoint_prefix is None
+                  else Path(f"{self.checkpoint_prefix}.r{rnd}.partial.jsonl"))
+            y = run_sweep(self.rig, make_plan(to_measure, f1, f"adaptive round {rnd}"),
+                          checkpoint=ck, seed=seed + rnd, **kw)
+            if not self.first_meta:
+                self.first_meta = dict(y.meta)
+            n_runs = int(y.meta["runs"]["n_runs"])
+            self.failed.extend(y.meta.get("failed", []))
+            for fr, m in zip(y.freq_hz, y.matrix, strict=True):
+                self.mats[to_fraction(repr(float(fr)))] = m
+        self.total_runs += n_runs
+        return mirrored, to_measure, n_runs
+
+    def meta(self, plan: dict, settings: dict, n_points: int) -> dict:
+        """The result's meta: the first sweep's, with the plan, the runs, the failures and
+        ``adaptive`` (the settings, the history and the counts)."""
+        h = self.history
+        meta = dict(self.first_meta)
+        meta["plan"] = plan
+        meta["runs"] = {"n_runs": self.total_runs, "per_round": [r["runs"] for r in h]}
+        meta["failed"] = self.failed
+        meta["adaptive"] = {**settings, "history": h, "n_points": n_points,
+                            "n_measured": sum(r["measured"] for r in h),
+                            "n_mirrored": sum(r["mirrored"] for r in h)}
+        return meta
+
+
+def _round_record(rnd: int, measured, n_added: int, n_mirrored: int, n_measured: int,
+                  n_runs: int, a, ds: float, dw: float, t0: float) -> dict:
+    """One entry of ``meta["adaptive"]["history"]`` (see :func:`adaptive_sweep`)."""
+    cp = a.critical_pole
+    return {
+        "round": rnd,
+        "finest_df_hz": str(min(y - x for x, y in itertools.pairwise(measured))),
+        "points_added": n_added, "measured": n_measured, "mirrored": n_mirrored,
+        "runs": n_runs, "n_points": len(measured),
+        "sigma": None if cp is None else float(cp.real),
+        "omega": None if cp is None else float(cp.imag),
+        "freq_hz": None if cp is None else float(cp.imag / (2 * math.pi)),
+        "d_sigma": None if not np.isfinite(ds) else ds,
+        "d_omega": None if not np.isfinite(dw) else dw,
+        "stable": bool(a.stable), "rhp_zeros": int(a.rhp_zeros),
+        "resolved": bool(a.resolved),
+        "unresolved": [[u.fmin_hz, u.fmax_hz] for u in a.unresolved],
+        "wall_s": time.perf_counter() - t0,
     }
-    return final.replace(meta=meta)
+
+
+def _centres(a, grid, f1: Fraction) -> list[float]:
+    """Frequencies (Hz) whose neighbourhood the next round refines: the critical zero and
+    its MSD partner (:func:`apsam.msd.mirror_freq`) and, when the verdict is not resolved for
+    a reason with no interval attached, the grid's axis poles."""
+    cp = a.critical_pole
+    centres = []
+    if cp is not None:
+        fc = cp.imag / (2 * math.pi)
+        centres = [fc, float(mirror_freq(fc, float(f1)))]
+    if not a.resolved and not a.unresolved:
+        # not resolved for a reason with no interval attached (the GNC cross-check
+        # disagrees with the trajectory, a sign mismatch of the critical pole): with a
+        # series C the eigenloci run to infinity at the axis poles and need the densest
+        # sampling there (measured on paper-hil: 0.25 Hz within 10 Hz of 0 and 100 Hz
+        # made the GNC agree, 0.5 Hz over (-100, 200) Hz did not)
+        pole_fn = getattr(grid, "axis_poles_hz", None)
+        centres += [float(p) for p in (pole_fn(float(f1)) if pole_fn else ())]
+    return centres
+
+
+def _next_round(new: list[Fraction], a, ds: float, dw: float, last: bool, max_rounds: int,
+                max_points: int | None, n_measured: int) -> tuple[str, list[Fraction]]:
+    """``(reason to stop, "" to go on; the next round's frequencies, cut to max_points)``."""
+    cp = a.critical_pole
+    if not new:
+        if cp is None:
+            return ("no critical-zero estimate (the estimator found no zero near the "
+                    "axis to refine around); verdict "
+                    + ("resolved" if a.resolved else "not resolved")), new
+        return ("the finest step was reached where refinement is asked for, but "
+                + ("the verdict is not resolved" if not a.resolved else
+                   f"the estimate still moved by {ds:.3g} 1/s, {dw:.3g} rad/s")), new
+    if last:
+        return f"max_rounds = {max_rounds} reached", new
+    if max_points is not None:
+        room = max_points - n_measured
+        if room <= 0:
+            return f"max_points = {max_points} reached", new
+        new = new[:room]
+    return "", new
