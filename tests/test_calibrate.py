@@ -256,3 +256,27 @@ def test_cli_scan_target(cli, capsys, tmp_path, base):
                         "--scan", path, "--scan-noise", "1e-3", "--starts", "1", "--quiet",
                         "--json")
     assert json.loads(text)["cost"] > 10 * doc["cost"]
+
+
+def test_match_nearest_or_critical(base):
+    """A target beside a well-damped mode: "nearest" takes that mode, "critical" the
+    rightmost oscillatory one (the acceptance's), and both report the critical mode."""
+    sc = base.with_overrides(["rsc.kp=0.15"])
+    crit = critical_pole(sc)
+    res = emt.closed_loop_eigen(sc)
+    w1 = 2 * math.pi * res.f1_hz
+    other = max((m.eigenvalue for m in res.modes if 10 < m.eigenvalue.imag < 30),
+                key=lambda e: e.real)
+    aside = complex(other.real, w1 + other.imag)
+    assert abs(aside.imag - crit.imag) < cal.BAND_RAD_S
+    fits = {}
+    for match in cal.MATCHES:
+        t = cal.parse_mode_target(f"rsc.kp=0.15: {aside.real!r}{aside.imag:+.9g}j",
+                                  match=match)
+        r = cal.calibrate(base, [cal.parse_free("dclink.ki=39.9:40.1")], [t], starts=1,
+                          progress=False, max_nfev=3)
+        fits[match] = r.targets[0]
+    assert fits["nearest"].fitted == pytest.approx(aside, abs=0.05)
+    assert fits["critical"].fitted == pytest.approx(crit, abs=0.05)
+    for f in fits.values():
+        assert f.critical == pytest.approx(crit, abs=0.05)

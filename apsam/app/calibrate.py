@@ -13,8 +13,12 @@ Targets
   overrides before the colon (comma-separated, none allowed), the pole after it in the
   stationary frame (sigma in 1/s, omega in rad/s; design.md item 5). A closed-loop dq
   eigenvalue ``sigma + j w_d`` is the stationary pair ``sigma + j(w1 + w_d)`` and
-  ``sigma + j|w1 - w_d|``; the target is matched to the image nearest to it among the
-  oscillatory modes whose image lies within ``band_rad_s`` of the target's omega. Residuals
+  ``sigma + j|w1 - w_d|``. With ``match="nearest"`` (the default) the target is matched to
+  the image nearest to it among the oscillatory modes whose image lies within ``band_rad_s``
+  of the target's omega; with ``match="critical"`` to the nearer image of the critical
+  (rightmost) oscillatory mode, so that a fit cannot place a secondary mode on the target
+  while another one is less damped (the acceptance of issue 10 is on the critical mode;
+  every fit reports the critical mode beside the matched one). Residuals
   ``(d sigma / tol_sigma, d omega / tol_omega)``; the tolerances are the target's declared
   1-sd uncertainty (default 0.02 1/s and 0.5 rad/s).
 * A scan (:class:`ScanTarget`): a measured MSD admittance with operating-point overrides.
@@ -76,6 +80,8 @@ JAC_STEP = 1e-4
 #: Default match band of a mode target, rad/s (5 Hz): separates the seed's 55 Hz mode from
 #: the next oscillatory images of paper-sim (>= 40 rad/s away).
 BAND_RAD_S = 2 * math.pi * 5.0
+#: How a mode target finds its model mode (module docstring).
+MATCHES = ("nearest", "critical")
 
 
 # -- specifications ------------------------------------------------------------------------
@@ -137,6 +143,7 @@ class ModeTarget:
     tol_sigma: float = 0.02
     tol_omega: float = 0.5
     band_rad_s: float = BAND_RAD_S
+    match: str = "nearest"
 
     def text(self) -> str:
         p = self.pole
@@ -144,8 +151,10 @@ class ModeTarget:
 
 
 def parse_mode_target(text: str, *, tol_sigma: float = 0.02, tol_omega: float = 0.5,
-                      band_rad_s: float = BAND_RAD_S) -> ModeTarget:
+                      band_rad_s: float = BAND_RAD_S, match: str = "nearest") -> ModeTarget:
     """``"rsc.kp=0.15: -0.167+348.818j"`` -> :class:`ModeTarget` (module docstring)."""
+    if match not in MATCHES:
+        raise InputError(f"--match must be one of {', '.join(MATCHES)}, got {match!r}")
     head, sep, tail = str(text).rpartition(":")
     pole_text = (tail if sep else text).strip().replace(" ", "").replace("\u2212", "-")
     try:
@@ -161,7 +170,7 @@ def parse_mode_target(text: str, *, tol_sigma: float = 0.02, tol_omega: float = 
         if "=" not in o or "." not in o.partition("=")[0]:
             raise InputError(f"--target {text!r}: override {o!r} must look like "
                              "group.field=value")
-    return ModeTarget(overrides, pole, tol_sigma, tol_omega, band_rad_s)
+    return ModeTarget(overrides, pole, tol_sigma, tol_omega, band_rad_s, match)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -81,22 +81,38 @@ def device_matrix(scenario, freq_hz) -> np.ndarray:
 
 
 def stationary_images(eigenvalues: np.ndarray, f1_hz: float) -> np.ndarray:
-    """Stationary-frame images ``sigma + j(w1 + w_d)``, ``sigma + j|w1 - w_d|`` of the
-    oscillatory dq eigenvalues with ``w_d > 0`` (design.md item 5)."""
+    """``(m, 2)`` stationary-frame images ``sigma + j(w1 + w_d)``, ``sigma + j|w1 - w_d|``
+    of the ``m`` oscillatory dq eigenvalues with ``w_d > 0`` (design.md item 5)."""
     lam = np.asarray(eigenvalues, dtype=complex)
     lam = lam[lam.imag > 1e-6 * np.maximum(np.abs(lam), 1e-300)]
     w1 = 2 * math.pi * f1_hz
-    return np.concatenate([lam.real + 1j * (w1 + lam.imag),
-                           lam.real + 1j * np.abs(w1 - lam.imag)])
+    return np.stack([lam.real + 1j * (w1 + lam.imag), lam.real + 1j * np.abs(w1 - lam.imag)],
+                    axis=-1).reshape(-1, 2)
+
+
+def critical_image(images: np.ndarray, target) -> complex:
+    """The image nearest to ``target.pole`` of the critical (rightmost) oscillatory mode."""
+    if images.size == 0:
+        return complex(np.nan, np.nan)
+    pair = images[int(np.argmax(images[:, 0].real))]
+    return complex(pair[int(np.argmin(np.abs(pair - target.pole)))])
 
 
 def match_mode(images: np.ndarray, target) -> tuple[complex, bool]:
-    """The image nearest to ``target.pole`` among those within its band (in_band True), else
-    the nearest of all (in_band False); NaN when there is none."""
+    """The model's mode for ``target`` and whether it lies in the target's band.
+
+    ``target.match == "nearest"``: the image nearest to the pole among those within the band
+    (else the nearest of all); ``"critical"``: :func:`critical_image` (the acceptance's
+    "critical oscillatory eigenvalue"). NaN when the model has no oscillatory mode.
+    """
     if images.size == 0:
         return complex(np.nan, np.nan), False
-    band = np.abs(images.imag - target.pole.imag) <= target.band_rad_s
-    pool = images[band] if band.any() else images
+    if target.match == "critical":
+        fitted = critical_image(images, target)
+        return fitted, bool(abs(fitted.imag - target.pole.imag) <= target.band_rad_s)
+    flat = images.reshape(-1)
+    band = np.abs(flat.imag - target.pole.imag) <= target.band_rad_s
+    pool = flat[band] if band.any() else flat
     return complex(pool[np.argmin(np.abs(pool - target.pole))]), bool(band.any())
 
 
@@ -113,6 +129,7 @@ class TargetFit:
     in_band: bool = True
     rms_relative: float | None = None
     noise_rel: float | None = None
+    critical: complex | None = None
 
     def to_json(self) -> dict:
         out = {"kind": self.kind, "target": self.text, "overrides": list(self.overrides),
@@ -120,6 +137,7 @@ class TargetFit:
         if self.kind == "mode":
             out.update(measured=[self.measured.real, self.measured.imag],
                        fitted=[self.fitted.real, self.fitted.imag],
+                       critical=[self.critical.real, self.critical.imag],
                        d_sigma=self.fitted.real - self.measured.real,
                        d_omega=self.fitted.imag - self.measured.imag, in_band=self.in_band)
         else:
@@ -162,9 +180,11 @@ class ModelAccess:
                 raise InputError(f"--target {t.text()}: no operating point at the base values")
             fitted, in_band = match_mode(images, t)
             if not in_band:
+                which = "critical oscillatory mode" if t.match == "critical" else \
+                    "oscillatory mode"
                 raise InputError(
-                    f"--target {t.text()}: no oscillatory mode within {t.band_rad_s:.3g} rad/s"
-                    f" of {t.pole.imag:.6g} rad/s at the base values (nearest: "
+                    f"--target {t.text()}: no {which} within {t.band_rad_s:.3g} rad/s of "
+                    f"{t.pole.imag:.6g} rad/s at the base values (nearest: "
                     f"{fitted.real:+.4g}{fitted.imag:+.6g}j, stationary frame)")
 
     def _prepare_scan(self, scan):
@@ -242,7 +262,10 @@ class ModelAccess:
         out = []
         for t in self.modes:
             r, fitted, in_band = self._mode_residual(sc, t)
-            out.append(TargetFit("mode", t.text(), t.overrides, r, t.pole, fitted, in_band))
+            images = self._images(sc.with_overrides(t.overrides))
+            crit = critical_image(images, t) if images is not None else complex(np.nan)
+            out.append(TargetFit("mode", t.text(), t.overrides, r, t.pole, fitted, in_band,
+                                 critical=crit))
         for s, d in zip(self.scans, self._scan_data, strict=True):
             r, ym = self._scan_residual(sc, s, d)
             rel = None

@@ -69,7 +69,8 @@ def _note_lines(result, base_notes) -> list[str]:
         if t.kind == "mode":
             text = (f"mode {t.text} (stationary frame, 1/s and rad/s): fitted "
                     f"{j['fitted'][0]:+.4f}{j['fitted'][1]:+.4f}j, d_sigma {j['d_sigma']:+.3g}"
-                    f" 1/s, d_omega {j['d_omega']:+.3g} rad/s")
+                    f" 1/s, d_omega {j['d_omega']:+.3g} rad/s; critical oscillatory mode "
+                    f"{j['critical'][0]:+.4f}{j['critical'][1]:+.4f}j")
         else:
             text = (f"scan {t.text} at {', '.join(t.overrides) or 'the base values'}: RMS "
                     f"relative misfit {j['rms_relative']:.3g} (noise_rel {j['noise_rel']:.3g})")

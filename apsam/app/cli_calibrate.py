@@ -6,12 +6,15 @@
                     --free group.field=LO:HI [--free ...]
                     [--target "OVERRIDES: SIGMA+OMEGAj"]... [--scan FILE [--scan-set K=V]...
                     [--scan-noise REL] [scan input options]]
-                    [--starts N] [--out calibrated.toml [--force]] [--json] [--quiet]
+                    [--match nearest|critical] [--starts N]
+                    [--out calibrated.toml [--force]] [--json] [--quiet]
 
 ``--free`` ranges are fitted on a log scale when LO > 0 and HI/LO >= 10, else linearly. A
 ``--target`` is a stationary-frame pole (1/s, rad/s) with the operating-point overrides it
 was measured at before the colon, e.g. ``"rsc.kp=0.15: -0.167+348.818j"``; it is matched to
-the nearest oscillatory closed-loop mode within 5 Hz of it. ``--scan`` is a measured device
+the nearest oscillatory closed-loop mode within 5 Hz of it (``--match critical``: the
+critical, i.e. rightmost, oscillatory mode; the summary names the critical mode whenever it
+is another one). ``--scan`` is a measured device
 admittance (CSV, NPZ, MAT or another tool's format), measured at the ``--scan-set``
 overrides, weighted by its noise (``--scan-noise``, else estimated from the data). The
 definitions of the misfit, the identifiability rule and the intervals are in
@@ -62,6 +65,9 @@ def register(subparsers):
     p.add_argument("--target", action="append", default=[], metavar="'K=V,...: S+Wj'",
                    help="a measured mode: overrides, a colon, the stationary-frame pole "
                    "sigma+omega j (1/s, rad/s); repeatable")
+    p.add_argument("--match", choices=("nearest", "critical"), default="nearest",
+                   help="a --target is the nearest oscillatory mode in its band (default) or "
+                   "the critical (rightmost) oscillatory mode")
     p.add_argument("--scan", metavar="FILE", default=None,
                    help="a measured device admittance scan to fit")
     p.add_argument("--scan-set", action="append", default=[], metavar="K=V",
@@ -126,6 +132,9 @@ def summary_lines(res, out: str | None) -> list[str]:
             lines.append(f"  mode {t.text}: fitted {t.fitted.real:+.4f}{t.fitted.imag:+.4f}j "
                          f"(d sigma {j['d_sigma']:+.4g} 1/s, d omega {j['d_omega']:+.4g} "
                          f"rad/s)" + ("" if t.in_band else " [outside its band]"))
+            if t.critical is not None and abs(t.critical - t.fitted) > 1e-9:
+                lines.append(f"    critical oscillatory mode there: {t.critical.real:+.4f}"
+                             f"{t.critical.imag:+.4f}j (another mode)")
         else:
             rel = "n/a" if t.rms_relative is None else f"{t.rms_relative:.3g}"
             lines.append(f"  scan {t.text}: RMS relative misfit {rel} (noise_rel "
@@ -146,7 +155,7 @@ def run(args) -> int:
     """Run ``apsam calibrate``; exit status 0 whatever the misfit."""
     t_cpu, t_wall = time.process_time(), time.perf_counter()
     free = [parse_free(t) for t in args.free]
-    modes = [parse_mode_target(t) for t in args.target]
+    modes = [parse_mode_target(t, match=args.match) for t in args.target]
     if args.starts < 1:
         raise InputError(f"--starts must be >= 1, got {args.starts}")
     if args.out is not None and Path(args.out).exists() and not args.force:
