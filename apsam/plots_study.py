@@ -1,7 +1,8 @@
 """Stability maps of a parameter study: data in, figure out (computing never plots).
 
 :func:`map_data` arranges a study's records on its first two grid axes; the plot functions
-take that and an optional ``ax`` and return the figure:
+take that and an optional ``ax`` and return the figure (a
+:class:`matplotlib.figure.Figure`, no global figure state):
 
 * :func:`plot_sigma_map`: APSAM's critical sigma (1/s) over the grid, the verdict boundary
   (sigma = 0 contour of APSAM, and of the eigenvalues when the study has the truth), and a
@@ -17,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from matplotlib.figure import Figure
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,8 +54,8 @@ class MapData:
 
 
 def map_data(axes, records) -> MapData | None:
-    """Arrange records (from :func:`apsam.app.study.run_study`) on the first two axes; None when
-    the study has more than two axes (a map needs a 2-D grid)."""
+    """Arrange records (from :func:`apsam.app.study.run_study`) on the first two axes; None
+    when the study has more than two axes (a map needs a 2-D grid)."""
     if len(axes) > 2 or not axes:
         return None
     xk, xv = axes[-1][0], np.array([float(v) for v in axes[-1][1]])
@@ -86,10 +88,11 @@ def map_data(axes, records) -> MapData | None:
 
 
 def _axes(ax):
-    import matplotlib.pyplot as plt
-
+    """``(figure, axes)``: a new :class:`~matplotlib.figure.Figure` (no global state) when
+    ``ax`` is None, else ``ax`` and its figure."""
     if ax is None:
-        _fig, ax = plt.subplots(figsize=(6.4, 4.6))
+        fig = Figure(figsize=(6.4, 4.6))
+        ax = fig.add_subplot()
     return ax.figure, ax
 
 

@@ -18,6 +18,7 @@ import pytest
 import apsam.errors
 import emt.errors
 from apsam.app import study
+from apsam.app.cli_study import write_figures
 from apsam.app.study import grid_points, parse_grid_param, run_study, without_timing
 
 #: what the application passes on from the user: its own errors and the models'
@@ -59,8 +60,11 @@ def test_toy_study_local_and_dask_identical(tmp_path):
         dask = _toy_study(tmp_path, "dask", AXES_2X2, executor="dask",
                           scheduler=cluster.scheduler_address)
     assert without_timing(dask) == without_timing(local)
-    # the files: one CSV row per point, the JSON summary, the maps; no checkpoint left
+    # the files: one CSV row per point, the JSON summary, the maps (drawn from the records
+    # by the command line's layer); no checkpoint left
     out = tmp_path / "local"
+    assert write_figures(out, AXES_2X2, local) == [out / "map_sigma.png",
+                                                   out / "map_frequency.png"]
     rows = list(csv.DictReader((out / "study.csv").open()))
     assert [int(r["index"]) for r in rows] == [0, 1, 2, 3]
     doc = json.loads((out / "study.json").read_text())

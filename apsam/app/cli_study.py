@@ -75,8 +75,9 @@ def run(args) -> int:
                         tol_sigma=args.tol_sigma, tol_omega=args.tol_omega,
                         max_points=args.max_points, truth=args.truth,
                         executor=args.executor, scheduler=args.scheduler,
-                        workers=args.workers, resume=args.resume, quiet=args.quiet,
-                        plots=not args.no_plots)
+                        workers=args.workers, resume=args.resume, quiet=args.quiet)
+    if not args.no_plots:
+        write_figures(out, axes, records)
     s = summary(records)
     for r in records:
         if r["status"] != "ok":
@@ -90,3 +91,19 @@ def run(args) -> int:
             msg += f"; APSAM agrees with the eigenvalues at {s['agree']}/{s['ok']}"
         print(msg, file=sys.stderr)
     return 1 if s["failed"] else 0
+
+
+def write_figures(out: Path, axes, records) -> list[Path]:
+    """The stability maps of a study's records as PNG files in ``out``
+    (:mod:`apsam.plots_study`; no global figure state). Returns the paths written."""
+    from apsam import plots_study
+
+    data = plots_study.map_data(axes, records)
+    if data is None:
+        return []
+    paths = []
+    for name, fn in (("map_sigma.png", plots_study.plot_sigma_map),
+                     ("map_frequency.png", plots_study.plot_frequency_map)):
+        fn(data).savefig(out / name, dpi=120, bbox_inches="tight")
+        paths.append(out / name)
+    return paths

@@ -7,29 +7,32 @@ task), its assessment on the scenario's grid and, with ``truth``, the linearised
 closed-loop eigenvalue beside it. A task takes a scenario name and a few strings and
 returns a small JSON-ready dict, so it fits Dask's task model without shipping state.
 
-Tasks run on a local process pool or a Dask cluster (the patterns of
-:mod:`sweep.executor`); each finished point goes to a checkpoint (one JSON line,
-:mod:`sweep.checkpoint`) so ``resume`` continues a study without recomputing finished
-points. A point whose task raised is recorded with ``status = "failed"`` and its error,
-reported and written to the results; it is retried on resume.
+Tasks run on the local process pool of :mod:`sweep.executor` (the one a command's sweeps
+share) or on a Dask cluster (its :func:`sweep.executor.dask_client`); each finished point
+goes to a checkpoint (one JSON line, :mod:`sweep.checkpoint`) so ``resume`` continues a
+study without recomputing finished points. A point whose task raised is recorded with
+``status = "failed"`` and its error, reported and written to the results; it is retried on
+resume.
+
+A study returns its records and writes its data files (CSV, JSON); the stability maps are
+drawn by the command line (:mod:`apsam.app.cli_study`, :mod:`apsam.plots_study`).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import csv
+import dataclasses
 import itertools
 import json
 import math
-import multiprocessing
 import sys
 import time
-import traceback
 import warnings
 from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
 
+from apsam.app.branches import BRANCHES, dq_on_branch
 from apsam.errors import InputError
 from sweep import checkpoint as ckpt
 from sweep.plan import parse_freqs
@@ -103,9 +106,10 @@ def _truth(scenario) -> dict:
 
 
 def _nearest_image(truth: dict, f1_hz: float, sigma: float, omega: float):
-    """Stationary image ``w1 +- w_d`` of the oscillatory mode nearest an estimate."""
-    w1 = 2 * math.pi * f1_hz
-    cands = [(s, w1 + k * wd) for s, wd in truth["oscillatory"] for k in (1, -1)]
+    """Stationary image ``w1 +- w_d`` (:func:`apsam.app.branches.dq_on_branch`) of the
+    oscillatory mode nearest an estimate, ``(sigma, omega)``."""
+    cands = [(z.real, z.imag) for s, wd in truth["oscillatory"]
+             for z in (dq_on_branch(complex(s, wd), f1_hz, b) for b in BRANCHES)]
     if not cands:
         return None
     return min(cands, key=lambda c: abs(c[0] - sigma) + abs(c[1] - omega))
@@ -147,66 +151,79 @@ def study_point(index: int, scenario: str, overrides: Sequence[str], settings: d
         rad/s), sweep size and (with truth) the eigenvalue and agreement; or ``status``
         "failed" with ``error``. Never raises for a failure of the point itself.
     """
+    from sweep.executor import _describe
+
     start = time.perf_counter()
     rec: dict = {"index": int(index), "overrides": list(overrides)}
     try:
-        from apsam.assess import assess
-        from sweep.rig import as_rig
-
-        from .adaptive import adaptive_sweep
-
-        rig = as_rig(scenario, tuple(overrides))
-        grid = _grid_of(rig, settings)
-        kw = {k: settings[k] for k in ("fmin_hz", "fmax_hz", "df0_hz", "df_min_hz")
-              if settings.get(k) is not None}
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            y = adaptive_sweep(rig, grid=grid, tol_sigma=settings["tol_sigma"],
-                               tol_omega=settings["tol_omega"],
-                               max_points=settings.get("max_points"), workers=1, quiet=True,
-                               **kw)
-            a = assess(y, grid)
-        ad = y.meta["adaptive"]
-        cp = a.critical_pole
-        rec.update({
-            "status": "ok", "stable": bool(a.stable), "resolved": bool(a.resolved),
-            "rhp_zeros": None if a.rhp_zeros is None else int(a.rhp_zeros),
-            "sigma": None if cp is None else float(cp.real),
-            "omega": None if cp is None else float(cp.imag),
-            "freq_hz": None if cp is None else float(cp.imag / (2 * math.pi)),
-            "f1_hz": float(rig.f1_hz),
-            "sigma_unc": None if cp is None or cp.uncertainty is None
-            else float(cp.uncertainty[0]),
-            "omega_unc": None if cp is None or cp.uncertainty is None
-            else float(cp.uncertainty[1]),
-            "converged": bool(ad["converged"]), "convergence": ad["reason"],
-            "n_points": int(ad["n_points"]), "n_runs": int(y.meta["runs"]["n_runs"]),
-            "rounds": len(ad["history"]), "history": ad["history"],
-            "assessment_warnings": list(a.warnings),
-            "warnings": sorted({str(w.message) for w in caught}),
-        })
-        if settings.get("truth"):
-            tr = _truth(rig.device)
-            rec["truth_stable"] = tr["stable"]
-            img = (_nearest_image(tr, rig.f1_hz, cp.real, cp.imag) if cp is not None
-                   else None)
-            rec["truth_sigma"] = float(img[0]) if img else tr["sigma"]
-            rec["truth_omega"] = float(img[1]) if img else None
-            rec["truth_rightmost_sigma"] = tr["sigma"]
-            # the rightmost oscillatory mode is the one the sweep can see (a real mode is a
-            # zero at f1, which is never measured); is the estimate that mode?
-            rec["truth_osc_sigma"] = tr["osc_sigma"]
-            rec["pole_is_rightmost_oscillatory"] = bool(
-                img is not None and tr["osc_sigma"] is not None
-                and abs(img[0] - tr["osc_sigma"]) <= 1e-9 * max(1.0, abs(img[0])))
-            rec["agree"] = bool(a.stable == tr["stable"])
-            rec["note"] = explain(rec)
+        _assess_point(rec, scenario, overrides, settings)
     except Exception as exc:  # a failed point is reported, never dropped
-        last = traceback.extract_tb(exc.__traceback__)[-1:]
-        where = f" at {last[0].filename}:{last[0].lineno}" if last else ""
-        rec.update({"status": "failed", "error": f"{type(exc).__name__}: {exc}{where}"})
+        rec.update({"status": "failed", "error": _describe(exc)})
     rec["wall_s"] = time.perf_counter() - start
     return rec
+
+
+def _assess_point(rec: dict, scenario: str, overrides: Sequence[str], settings: dict) -> None:
+    """Add the fields of a finished point to ``rec`` (see :func:`study_point`): the adaptive
+    sweep, its assessment and, with ``settings["truth"]``, the eigenvalue beside it."""
+    from apsam.assess import assess
+    from sweep.rig import as_rig
+
+    from .adaptive import adaptive_sweep
+
+    rig = as_rig(scenario, tuple(overrides))
+    grid = _grid_of(rig, settings)
+    kw = {k: settings[k] for k in ("fmin_hz", "fmax_hz", "df0_hz", "df_min_hz")
+          if settings.get(k) is not None}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        y = adaptive_sweep(rig, grid=grid, tol_sigma=settings["tol_sigma"],
+                           tol_omega=settings["tol_omega"],
+                           max_points=settings.get("max_points"), workers=1, quiet=True,
+                           **kw)
+        a = assess(y, grid)
+    ad = y.meta["adaptive"]
+    cp = a.critical_pole
+    rec.update({
+        "status": "ok", "stable": bool(a.stable), "resolved": bool(a.resolved),
+        "rhp_zeros": None if a.rhp_zeros is None else int(a.rhp_zeros),
+        "sigma": None if cp is None else float(cp.real),
+        "omega": None if cp is None else float(cp.imag),
+        "freq_hz": None if cp is None else float(cp.imag / (2 * math.pi)),
+        "f1_hz": float(rig.f1_hz),
+        "sigma_unc": None if cp is None or cp.uncertainty is None
+        else float(cp.uncertainty[0]),
+        "omega_unc": None if cp is None or cp.uncertainty is None
+        else float(cp.uncertainty[1]),
+        "converged": bool(ad["converged"]), "convergence": ad["reason"],
+        "n_points": int(ad["n_points"]), "n_runs": int(y.meta["runs"]["n_runs"]),
+        "rounds": len(ad["history"]), "history": ad["history"],
+        "assessment_warnings": list(a.warnings),
+        "warnings": sorted({str(w.message) for w in caught}),
+    })
+    if settings.get("truth"):
+        _truth_fields(rec, rig, cp, a)
+        rec["note"] = explain(rec)
+
+
+def _truth_fields(rec: dict, rig, cp, a) -> None:
+    """Add the eigenvalue's fields of a point to ``rec``: the mode image nearest the
+    estimate, the rightmost and the rightmost oscillatory sigma, whether the verdicts
+    agree."""
+    tr = _truth(rig.device)
+    rec["truth_stable"] = tr["stable"]
+    img = (_nearest_image(tr, rig.f1_hz, cp.real, cp.imag) if cp is not None
+           else None)
+    rec["truth_sigma"] = float(img[0]) if img else tr["sigma"]
+    rec["truth_omega"] = float(img[1]) if img else None
+    rec["truth_rightmost_sigma"] = tr["sigma"]
+    # the rightmost oscillatory mode is the one the sweep can see (a real mode is a
+    # zero at f1, which is never measured); is the estimate that mode?
+    rec["truth_osc_sigma"] = tr["osc_sigma"]
+    rec["pole_is_rightmost_oscillatory"] = bool(
+        img is not None and tr["osc_sigma"] is not None
+        and abs(img[0] - tr["osc_sigma"]) <= 1e-9 * max(1.0, abs(img[0])))
+    rec["agree"] = bool(a.stable == tr["stable"])
 
 
 def explain(rec: dict) -> str:
@@ -237,51 +254,88 @@ def explain(rec: dict) -> str:
 
 # -- execution ---------------------------------------------------------------------------
 
-def _run_local(tasks, workers: int):
+@dataclasses.dataclass(frozen=True)
+class _Task:
+    """One point's task: the arguments of :func:`study_point`."""
+
+    index: int
+    scenario: str
+    overrides: list
+    settings: dict
+
+    @property
+    def args(self) -> tuple:
+        return (self.index, self.scenario, self.overrides, self.settings)
+
+
+def _lost(task: _Task, error: str) -> dict:
+    """The record of a point whose task was lost (its process died): reported, not dropped."""
+    return {"index": task.index, "overrides": list(task.overrides), "status": "failed",
+            "error": error}
+
+
+def _run_local(tasks: list[_Task], workers: int):
+    """The points in this process (one worker) or on the command's process pool
+    (:mod:`sweep.executor`, shared with its sweeps), in completion order."""
+    from sweep.executor import _close_pool, _drain, _local_pool
+
     if workers <= 1:
         for t in tasks:
-            yield study_point(*t)
+            yield study_point(*t.args)
         return
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = {pool.submit(study_point, *t): t for t in tasks}
-        try:
-            for fut in cf.as_completed(futures):
-                exc = fut.exception()
-                if exc is None:
-                    yield fut.result()
-                else:  # the worker process itself died: report the point
-                    yield {"index": futures[fut][0], "overrides": list(futures[fut][2]),
-                           "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
-        finally:
-            for f in futures:
-                f.cancel()
+    pool = _local_pool(workers)
+    done = False
+    try:
+        futures = {pool.submit(study_point, *t.args): (t, []) for t in tasks}
+        # study_point never raises: a failure here is a lost process, reported once
+        for rec in _drain(lambda t: pool.submit(study_point, *t.args), futures,
+                          max_attempts=1):
+            if rec.get("status") == "failed" and "errors" in rec:
+                t = next(t for t in tasks if t.index == rec["index"])
+                rec = _lost(t, rec["errors"][-1])
+            yield rec
+        done = True
+    finally:
+        if not done:
+            # interrupted (or the consumer stopped): drop the queued points; the workers
+            # may have been interrupted too, so the pool is not reused
+            _close_pool()
 
 
-def _run_dask(tasks, scheduler):
-    from sweep.executor import dask_client
+def _run_dask(tasks: list[_Task], scheduler):
+    """The points on a Dask cluster (:func:`sweep.executor.dask_client`)."""
+    from sweep.executor import _describe, dask_client
 
     with dask_client(scheduler) as client:
         import distributed
 
-        futures = {client.submit(study_point, *t, pure=False): t for t in tasks}
+        futures = {client.submit(study_point, *t.args, pure=False): t for t in tasks}
         for fut in distributed.as_completed(list(futures)):
             t = futures[fut]
             try:
                 yield fut.result()
             except Exception as exc:  # a lost worker: report the point
-                yield {"index": t[0], "overrides": list(t[2]), "status": "failed",
-                       "error": f"{type(exc).__name__}: {exc}"}
+                yield _lost(t, _describe(exc))
+
+
+def _stream(tasks: list[_Task], executor: str, scheduler, workers: int | None):
+    """The records of ``tasks`` as they finish, on ``executor``."""
+    from sweep.executor import default_workers
+
+    if executor == "dask":
+        return _run_dask(tasks, scheduler)
+    n = default_workers() if workers is None else int(workers)
+    if n < 1:
+        raise InputError(f"--workers must be >= 1, got {n}")
+    return _run_local(tasks, min(n, max(1, len(tasks))))
 
 
 def run_study(scenario: str, axes: Sequence[tuple[str, Sequence[str]]], out_dir, *,
               overrides: Sequence[str] = (), tol_sigma: float = 0.01, tol_omega: float = 0.2,
               max_points: int | None = None, truth: bool = False, executor: str = "local",
               scheduler=None, workers: int | None = None, resume: bool = False,
-              quiet: bool = True, plots: bool = True, sweep_settings: dict | None = None
-              ) -> list[dict]:
-    """Run a parameter study and write its results into ``out_dir``.
+              quiet: bool = True, sweep_settings: dict | None = None) -> list[dict]:
+    """Run a parameter study (``apsam study``) and write its data into ``out_dir``.
 
     Parameters
     ----------
@@ -290,8 +344,9 @@ def run_study(scenario: str, axes: Sequence[tuple[str, Sequence[str]]], out_dir,
     axes : sequence of (key, values)
         From :func:`parse_grid_param`.
     out_dir : path-like
-        Existing or new directory: ``study.csv``, ``study.json``, the figures and, while the
-        study runs, the checkpoint ``study.partial.jsonl``.
+        Existing or new directory: ``study.csv``, ``study.json`` and, while the study runs,
+        the checkpoint ``study.partial.jsonl``. (The stability maps are drawn from the
+        records by the caller: :func:`apsam.app.cli_study.write_figures`.)
     overrides : sequence of str
         Base overrides applied before each point's.
     tol_sigma, tol_omega, max_points
@@ -307,8 +362,6 @@ def run_study(scenario: str, axes: Sequence[tuple[str, Sequence[str]]], out_dir,
         retried).
     quiet : bool
         No progress bar.
-    plots : bool
-        Write the stability-map figures.
     sweep_settings : dict, optional
         ``fmin_hz``, ``fmax_hz``, ``df0_hz``, ``df_min_hz`` for the adaptive sweeps, ``grid``
         (see :func:`study_point`).
@@ -318,7 +371,7 @@ def run_study(scenario: str, axes: Sequence[tuple[str, Sequence[str]]], out_dir,
     list of dict
         One record per grid point, in grid order (failed points included).
     """
-    from sweep.executor import EXECUTORS, default_workers
+    from sweep.executor import EXECUTORS
 
     if executor not in EXECUTORS:
         raise InputError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
@@ -329,33 +382,14 @@ def run_study(scenario: str, axes: Sequence[tuple[str, Sequence[str]]], out_dir,
                 "max_points": max_points, "truth": bool(truth), **(sweep_settings or {})}
     header = {"scenario": str(scenario), "overrides": list(overrides),
               "axes": [[k, list(v)] for k, v in axes], "settings": settings}
-    fp = ckpt.fingerprint(header)
     part = out / CHECKPOINT_NAME
-    done: dict[int, dict] = {}
-    if resume and part.exists():
-        done = {k: r for k, r in ckpt.load(part, fp).items() if r.get("status") == "ok"}
-    elif part.exists() and not resume:
-        raise InputError(f"{part}: a study checkpoint exists; use --resume to continue it "
-                         "or delete it")
-    tasks = [(i, str(scenario), [*overrides, *(f"{k}={v}" for k, v in p.items())], settings)
+    done = _finished_points(part, header, resume)
+    tasks = [_Task(i, str(scenario), [*overrides, *(f"{k}={v}" for k, v in p.items())],
+                   settings)
              for i, p in enumerate(points) if i not in done]
-    if executor == "dask":
-        stream = _run_dask(tasks, scheduler)
-    else:
-        n = default_workers() if workers is None else int(workers)
-        if n < 1:
-            raise InputError(f"--workers must be >= 1, got {n}")
-        stream = _run_local(tasks, min(n, max(1, len(tasks))))
-    from tqdm import tqdm
-
-    results = dict(done)
-    with ckpt.Checkpoint(part, fp, header, resume=resume) as writer, \
-            tqdm(total=len(points), initial=len(done), disable=quiet, desc="study",
-                 unit="point", file=sys.stderr) as bar:
-        for rec in stream:
-            writer.append(rec)
-            results[int(rec["index"])] = rec
-            bar.update(1)
+    stream = _stream(tasks, executor, scheduler, workers)
+    results = _record_all(stream, part, header, done, len(points), resume=resume,
+                          quiet=quiet)
     records = []
     for i, p in enumerate(points):
         rec = dict(results.get(i, {"index": i, "status": "failed",
@@ -363,11 +397,39 @@ def run_study(scenario: str, axes: Sequence[tuple[str, Sequence[str]]], out_dir,
         rec["params"] = dict(p)
         records.append(rec)
     write_results(out, header, records)
-    if plots:
-        write_figures(out, axes, records, truth)
     if all(r["status"] == "ok" for r in records):
         part.unlink(missing_ok=True)
     return records
+
+
+def _finished_points(part: Path, header: dict, resume: bool) -> dict[int, dict]:
+    """The finished points of the checkpoint ``part`` (with ``resume``; failed points are
+    retried); InputError when a checkpoint exists and ``resume`` is not set."""
+    done: dict[int, dict] = {}
+    if resume and part.exists():
+        fp = ckpt.fingerprint(header)
+        done = {k: r for k, r in ckpt.load(part, fp).items() if r.get("status") == "ok"}
+    elif part.exists() and not resume:
+        raise InputError(f"{part}: a study checkpoint exists; use --resume to continue it "
+                         "or delete it")
+    return done
+
+
+def _record_all(stream, part: Path, header: dict, done: dict, n_points: int, *,
+                resume: bool, quiet: bool) -> dict[int, dict]:
+    """Every record of ``stream`` into the checkpoint as it finishes, with a progress bar;
+    returns index -> record (``done`` included)."""
+    from tqdm import tqdm
+
+    results = dict(done)
+    with ckpt.Checkpoint(part, ckpt.fingerprint(header), header, resume=resume) as writer, \
+            tqdm(total=n_points, initial=len(done), disable=quiet, desc="study",
+                 unit="point", file=sys.stderr) as bar:
+        for rec in stream:
+            writer.append(rec)
+            results[int(rec["index"])] = rec
+            bar.update(1)
+    return results
 
 
 def summary(records: Sequence[dict]) -> dict:
@@ -403,28 +465,6 @@ def write_results(out: Path, header: dict, records: Sequence[dict]) -> None:
         for r in records:
             w.writerow([*(r["params"][k] for k in keys),
                         *("" if r.get(c) is None else r.get(c) for c in COLUMNS)])
-
-
-def write_figures(out: Path, axes, records, truth: bool) -> list[Path]:
-    """The stability maps as PNG files (see :mod:`apsam.plots_study`)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from apsam import plots_study as study_plots
-
-    data = study_plots.map_data(axes, records)
-    if data is None:
-        return []
-    paths = []
-    for name, fn in (("map_sigma.png", study_plots.plot_sigma_map),
-                     ("map_frequency.png", study_plots.plot_frequency_map)):
-        fig = fn(data)
-        fig.savefig(out / name, dpi=120, bbox_inches="tight")
-        paths.append(out / name)
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-    return paths
 
 
 def without_timing(records: Sequence[dict]) -> list[dict]:
