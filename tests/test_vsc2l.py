@@ -94,6 +94,13 @@ def test_operating_point_meets_the_setpoints(params, op):
     assert op.q_var == pytest.approx(6.62e6, rel=3e-2)
 
 
+def test_operating_checks_flag_an_active_limit(params, op):
+    assert all(c.ok for c in DEV.operating_checks(params, op))
+    low = replace_field(params, "current.i_max_pu", 1.0)   # |i| = 1.06 pu at the point
+    names = [c.name for c in DEV.operating_checks(low) if not c.ok]
+    assert "current_limit" in names
+
+
 def test_grid_run_from_the_operating_point_stays_there(params, op):
     run = DEV.simulate(params, 0.2, op=op)
     assert not run.diverged

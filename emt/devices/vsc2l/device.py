@@ -171,6 +171,28 @@ class Vsc2l:
     def network(self, params: Params):
         return network(params)
 
+    def operating_checks(self, params: Params, op=None) -> list:
+        """The limits the model has (:class:`emt.checks.Check`): at the operating point the
+        circular current limit, the P and Q integrator clamps and the droop limit must be
+        inactive, else the linearisation sits on a kink and the admittance is not the
+        small-signal one."""
+        from emt.checks import Check
+
+        op = operating_point(params) if op is None else op
+        x, pw = op.x0, params.power
+        imax = params.current.i_max_pu
+        lim = pw.droop_max_pu
+        droop = pw.droop * (pw.v_ref_pu - op.v_meas_pu)
+        # the reference before the circular limit (at the limit the loops cannot close)
+        q_err = pw.q_ref_pu + min(max(droop, -lim), lim) - op.q_meas_pu
+        i_ref = math.hypot(pw.kp_p * (pw.p_ref_pu - op.p_meas_pu) + x[m.X_XP],
+                           pw.kp_q * q_err + x[m.X_XQ])
+        return [Check("current_limit", i_ref, imax, "pu",
+                      "current reference before the limit |i_ref|"),
+                Check("p_integrator", abs(x[m.X_XP]), imax, "pu", "P-loop integrator"),
+                Check("q_integrator", abs(x[m.X_XQ]), imax, "pu", "Q-loop integrator"),
+                Check("droop_limit", abs(droop), pw.droop_max_pu, "pu", "Q/V droop term")]
+
     def _run(self, run, x0, p, events, tones, t_end, dt, decimate, params):
         if not (np.isfinite(t_end) and t_end > 0):
             raise InputError(f"t_end must be > 0 s, got {t_end!r}")
