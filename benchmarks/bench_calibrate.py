@@ -70,9 +70,12 @@ def free_of(keys):
     return [cal.parse_free(f"{k}={UNKNOWNS[k][0]!r}:{UNKNOWNS[k][1]!r}") for k in keys]
 
 
-def seed_targets(extra=(), scale=1.0):
+def seed_targets(extra=(), scale=1.0, match="critical"):
+    """The seed's reference rows as targets on the critical oscillatory mode (the
+    acceptance's; "nearest" lets a fit put a secondary mode there)."""
     return [cal.parse_mode_target(",".join([*extra, f"rsc.kp={kp * scale!r}"])
-                                  + f": {p.real!r}{p.imag:+.6f}j") for kp, p in SEED.items()]
+                                  + f": {p.real!r}{p.imag:+.6f}j", match=match)
+            for kp, p in SEED.items()]
 
 
 def print_result(res, truth=None):
@@ -90,7 +93,8 @@ def print_result(res, truth=None):
         j = t.to_json()
         if t.kind == "mode":
             print(f"  mode {t.text}: fitted {t.fitted.real:+.4f}{t.fitted.imag:+.4f}j  "
-                  f"d sigma {j['d_sigma']:+.4f} 1/s  d omega {j['d_omega']:+.3f} rad/s")
+                  f"d sigma {j['d_sigma']:+.4f} 1/s  d omega {j['d_omega']:+.3f} rad/s  "
+                  f"(critical oscillatory {t.critical.real:+.4f}{t.critical.imag:+.4f}j)")
         else:
             print(f"  scan {t.text}: RMS relative misfit {t.rms_relative:.3g}, noise_rel "
                   f"{t.noise_rel:.3g}, chi2/dof {res.s2:.3g}")
@@ -105,7 +109,7 @@ def timing():
     argv = ["calibrate", "--scenario", "paper-sim", "--quiet"]
     for fp in free_of(TIMING_FREE):
         argv += ["--free", fp.text()]
-    for t in seed_targets():
+    for t in seed_targets(match="nearest"):
         argv += ["--target", t.text()]
     with tempfile.TemporaryDirectory() as tmp:
         argv += ["--out", str(Path(tmp) / "calibrated.toml")]

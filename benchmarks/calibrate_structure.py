@@ -133,12 +133,19 @@ def with_option(parts, krp, option, tau):
     raise ValueError(option)
 
 
-def critical(a, f1, target):
+def critical(a, f1, target, match="critical"):
+    """The model's pole for ``target``: the nearer stationary image of the critical
+    (rightmost) oscillatory mode (``match="critical"``, the acceptance's), or the image
+    nearest the target within the band (``"nearest"``)."""
     lam = np.linalg.eigvals(a)
     lam = lam[lam.imag > 1e-6]
     w1 = 2 * math.pi * f1
-    img = np.concatenate([lam.real + 1j * (w1 + lam.imag), lam.real + 1j * abs(w1 - lam.imag)])
-    band = img[np.abs(img.imag - target.imag) <= BAND]
+    img = np.stack([lam.real + 1j * (w1 + lam.imag), lam.real + 1j * abs(w1 - lam.imag)], 1)
+    if match == "critical":
+        pair = img[int(np.argmax(img[:, 0].real))]
+        return complex(pair[int(np.argmin(np.abs(pair - target)))])
+    flat = img.reshape(-1)
+    band = flat[np.abs(flat.imag - target.imag) <= BAND]
     return complex(band[np.argmin(np.abs(band - target))]) if band.size else complex(np.nan)
 
 

@@ -73,7 +73,7 @@ RANK_RTOL = 1e-3
 RANK_ATOL = 1.0
 #: Share of a parameter's unit vector in the null space above which it is not identified.
 NULL_SHARE = 0.01
-#: Correlations above this magnitude are listed as pairs.
+#: Correlations above this magnitude between identified parameters are listed as pairs.
 CORR_LIST = 0.95
 #: Step of the central differences of the identifiability Jacobian, in u.
 JAC_STEP = 1e-4
@@ -380,8 +380,11 @@ def calibrate(scenario, free, modes=(), scans=(), *, starts: int = 6, seed: int 
         fits = model.target_fits(u)
     corr = _correlation(cov)
     keys = [fp.key for fp in free]
+    # pairs among identified parameters only: the pseudo-inverse's correlations of a
+    # parameter the targets do not fix are an artefact of the minimum-norm choice
     pairs = tuple((keys[i], keys[j], float(corr[i, j])) for i in range(len(keys))
-                  for j in range(i + 1, len(keys)) if abs(corr[i, j]) > CORR_LIST)
+                  for j in range(i + 1, len(keys))
+                  if abs(corr[i, j]) > CORR_LIST and not (bad[i] or bad[j]))
     timing = {"cpu_s": time.process_time() - t_cpu, "wall_s": time.perf_counter() - t_wall}
     return CalibrationResult(
         scenario=str(scenario.name), parameters=_fitted_parameters(model, free, u, cov, bad),
