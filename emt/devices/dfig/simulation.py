@@ -31,17 +31,16 @@ from emt.seam import TerminalRun
 
 from . import kernel
 from . import model as m
+from .channels import _record_names, channel_names, channels
 from .equilibrium import OperatingPoint, operating_point
 from .events import event_table
 from .packing import state_scales
 from .params import Params
-from .ratings import merge_extremes, run_extremes, run_warnings
+from .run_checks import ENERGY_RTOL, RunChecks, dc_energy_error
 
-#: Relative tolerance of the DC energy balance: trapezoidal integration of the decimated
-#: power (step <= 250 us) of signals whose fastest components are <= 1 kHz is accurate to
-#: well below 1e-3 of the energy exchanged.
-ENERGY_RTOL = 1e-3
-
+__all__ = ["ENERGY_RTOL", "RunSummary", "SimResult", "channel_names", "channels",
+           "dc_energy_error", "estimate_record", "simulate", "simulate_device",
+           "simulate_stream"]
 
 @dataclasses.dataclass(frozen=True)
 class SimResult:
@@ -111,20 +110,6 @@ def _bounds(scenario: Scenario) -> np.ndarray:
     return _params(scenario).solver.bound_pu * state_scales(_params(scenario))
 
 
-def dc_energy_error(t, x, aux, c_f) -> float:
-    """Relative DC-link energy-balance error of a run (see the module docstring)."""
-    if t.size < 2:
-        return 0.0
-    e = 0.5 * c_f * (x[:, m.X_VDC] ** 2 - x[0, m.X_VDC] ** 2)
-    pw = aux[:, m.A_P_GSC] - aux[:, m.A_P_RSC]
-    dt = np.diff(t)
-    integral = np.concatenate([[0.0], np.cumsum(0.5 * dt * (pw[1:] + pw[:-1]))])
-    scale = np.concatenate([[0.0], np.cumsum(0.5 * dt * (np.abs(aux[1:, m.A_P_GSC])
-                                                          + np.abs(aux[:-1, m.A_P_GSC])))])
-    scale = max(float(scale[-1]), 1e-300)
-    return float(np.max(np.abs(e - integral)) / scale)
-
-
 @dataclasses.dataclass(frozen=True)
 class RunSummary:
     """How a streamed run ended (:func:`simulate_stream`).
@@ -163,66 +148,6 @@ class RunSummary:
                 "rows": self.rows, "diverged_state": self.diverged_state,
                 "dc_energy_error": self.dc_energy_error, "extremes": dict(self.extremes),
                 "warnings": list(self.warnings)}
-
-
-class _EnergyBalance:
-    """:func:`dc_energy_error` accumulated over consecutive blocks of rows."""
-
-    def __init__(self, c_f: float):
-        self.c_f = c_f
-        self.v0 = None
-        self.last = None        # (t, p_gsc - p_rsc, |p_gsc|) of the previous block's end
-        self.integral = 0.0
-        self.scale = 0.0
-        self.dev = 0.0
-
-    def update(self, t, v_dc, p_gsc, p_rsc) -> None:
-        if t.size == 0:
-            return
-        pw = p_gsc - p_rsc
-        pa = np.abs(p_gsc)
-        if self.v0 is None:
-            self.v0 = float(v_dc[0])
-        else:
-            t = np.concatenate([[self.last[0]], t])
-            pw = np.concatenate([[self.last[1]], pw])
-            pa = np.concatenate([[self.last[2]], pa])
-
-        dt = np.diff(t)
-        integral = self.integral + np.concatenate(
-            [[0.0], np.cumsum(0.5 * dt * (pw[1:] + pw[:-1]))])
-        scale = self.scale + float(np.sum(0.5 * dt * (pa[1:] + pa[:-1])))
-        e = 0.5 * self.c_f * (v_dc ** 2 - self.v0 ** 2)
-        off = integral.size - v_dc.size   # 1 when a carried row leads the block
-        if e.size:
-            self.dev = max(self.dev, float(np.max(np.abs(e - integral[off:]))))
-        self.integral = float(integral[-1])
-        self.scale = scale
-        self.last = (float(t[-1]), float(pw[-1]), float(pa[-1]))
-
-    def error(self) -> float:
-        if self.last is None or (self.scale == 0.0 and self.dev == 0.0):
-            return 0.0
-        return self.dev / max(self.scale, 1e-300)
-
-
-def channel_names() -> tuple[str, ...]:
-    """Names of every channel :func:`channels` gives, in order."""
-    z = np.zeros(1)
-    return tuple(channels(z, np.zeros((1, m.N_STATES)), np.zeros((1, m.N_AUX)), 1.0))
-
-
-def _record_names(record) -> tuple[str, ...]:
-    names = channel_names()
-    if record is None:
-        return names
-    chosen = [record] if isinstance(record, str) else list(record)
-    if not chosen:
-        raise InputError("record: give at least one channel")
-    for c in chosen:
-        if c not in names:
-            raise InputError(f"record: unknown channel {c!r} (channels: {', '.join(names)})")
-    return tuple(dict.fromkeys(chosen))
 
 
 def _steps(t_end, dt, decimate) -> tuple[float, int, int]:
@@ -278,76 +203,94 @@ def simulate_stream(scenario: Scenario, t_end: float, sink, *, dt: float | None 
     -------
     RunSummary
     """
-    from emt.recording import MEMORY_BUDGET_BYTES
-
-    sv = _params(scenario).solver
+    params = _params(scenario)
     est = estimate_record(scenario, t_end, dt=dt, decimate=decimate, record=record)
-    dt = sv.dt_s if dt is None else float(dt)
-    n_steps, decimate, names = est.n_steps, est.decimate, est.channels
-    if rows_per_chunk is None:
-        rows_per_chunk = max(1024, MEMORY_BUDGET_BYTES // WORK_BYTES_PER_ROW)
-    rows_per_chunk = max(1, min(int(rows_per_chunk), est.rows))
-    op = operating_point(_params(scenario)) if op is None else op
-    p = np.ascontiguousarray(op.p_grid, dtype=float)
-    table = event_table(_params(scenario), events, ir_ref=complex(p[m.P_IRD_REF],
-                                                                p[m.P_IRQ_REF]),
-                        icq_ref=p[m.P_ICQ_REF], v_src=op.v_bus, tm=p[m.P_TM])
-    tones = m.empty_tones()
-    bounds = _bounds(scenario)
-    chunk_steps = rows_per_chunk * decimate
-    # one set of output arrays for every chunk: the memory of a run is that of one chunk
-    out_t, out_x, out_aux, status = kernel.allocate(min(chunk_steps, n_steps), decimate)
-    energy = _EnergyBalance(_params(scenario).dclink.c_f)
-    extremes = None
-    x = np.ascontiguousarray(op.x0, dtype=float)
-    done = 0
-    rows_out = 0
-    t_stop = 0.0
-    bad_name = None
-    state = "complete"
+    dt = params.solver.dt_s if dt is None else float(dt)
+    rows_per_chunk = _rows_per_chunk(rows_per_chunk, est.rows)
+    op, p, table = _grid_inputs(params, events, op)
+    run = _Chunks(op.x0, p, table, _bounds(scenario), dt, est.n_steps, est.decimate,
+                  rows_per_chunk * est.decimate)
+    checks = RunChecks(params.dclink.c_f)
+    rows_out, state, bad_name = 0, "complete", None
     try:
         while True:
-            n = min(chunk_steps, n_steps - done)
-            rows = kernel.run_grid(x, p, table, tones, done * dt, dt, n, decimate, bounds,
-                                   out_t, out_x, out_aux, status)
-            # after the first chunk, row 0 repeats the previous chunk's last row
-            first = 0 if done == 0 else 1
-            sl = slice(first, rows)
-            # the kernel's t0 + k dt differs from the one-piece run's (done + k) dt in the
-            # last bit; the step count is exact, so rebuild t from it
-            t = np.rint(out_t[sl] / dt) * dt
-            xs, aux = out_x[sl], out_aux[sl]
-            energy.update(t, xs[:, m.X_VDC], aux[:, m.A_P_GSC], aux[:, m.A_P_RSC])
-            extremes = merge_extremes(extremes, run_extremes(xs, aux))
-            chans = channels(t, xs, aux, p[m.P_W1], names)
-            sink.write(t, chans)
+            t, xs, aux, bad = run.integrate()
+            checks.update(t, xs, aux)
+            sink.write(t, channels(t, xs, aux, p[m.P_W1], est.channels))
             rows_out += t.size
-            done += int(status[0])
-            t_stop = done * dt
-            x = out_x[rows - 1].copy()
-            if status[1] >= 0:
-                bad_name = m.STATE_NAMES[int(status[1])]
-                state = "diverged"
+            run.commit()
+            if bad >= 0:
+                bad_name, state = m.STATE_NAMES[bad], "diverged"
                 break
-            if done >= n_steps:
+            if run.done >= est.n_steps:
                 break
             if should_stop is not None and should_stop():
                 state = "interrupted"
                 break
     except KeyboardInterrupt:
         state = "interrupted"
-    notes = []
-    if bad_name is not None:
-        notes.append(f"diverged: the run stopped at t = {t_stop:.6g} s: state {bad_name} "
-                     "is non-finite or past its bound")
-    err = energy.error()
-    if bad_name is None and err > ENERGY_RTOL:
-        notes.append(f"dc_energy_balance: off by {err:.2g} (relative)")
-    if extremes is not None:
-        notes.extend(run_warnings(extremes))
-    return RunSummary(status=state, t_stop=t_stop, steps=done, rows=rows_out,
-                      diverged_state=bad_name, dc_energy_error=err,
-                      extremes=extremes or {}, warnings=notes)
+    t_stop = run.t_stop
+    err, extremes, notes = checks.finish(bad_name, t_stop)
+    return RunSummary(status=state, t_stop=t_stop, steps=run.done, rows=rows_out,
+                      diverged_state=bad_name, dc_energy_error=err, extremes=extremes,
+                      warnings=notes)
+
+
+def _rows_per_chunk(rows_per_chunk: int | None, rows: int) -> int:
+    """Rows per chunk of a streamed run of ``rows`` rows (default: the memory budget's)."""
+    from emt.recording import MEMORY_BUDGET_BYTES
+
+    if rows_per_chunk is None:
+        rows_per_chunk = max(1024, MEMORY_BUDGET_BYTES // WORK_BYTES_PER_ROW)
+    return max(1, min(int(rows_per_chunk), rows))
+
+
+def _grid_inputs(params: Params, events, op: OperatingPoint | None):
+    """``(op, packed parameters, event table)`` of a grid-connected run."""
+    op = operating_point(params) if op is None else op
+    p = np.ascontiguousarray(op.p_grid, dtype=float)
+    table = event_table(params, events, ir_ref=complex(p[m.P_IRD_REF], p[m.P_IRQ_REF]),
+                        icq_ref=p[m.P_ICQ_REF], v_src=op.v_bus, tm=p[m.P_TM])
+    return op, p, table
+
+
+class _Chunks:
+    """The grid-connected kernel run chunk by chunk: each chunk continues from the last
+    state and step of the previous one, in one set of output arrays (the memory of a run
+    is that of one chunk)."""
+
+    def __init__(self, x0, p, table, bounds, dt: float, n_steps: int, decimate: int,
+                 chunk_steps: int):
+        self.p, self.table, self.bounds, self.dt = p, table, bounds, dt
+        self.n_steps, self.decimate, self.chunk_steps = n_steps, decimate, chunk_steps
+        self.tones = m.empty_tones()
+        self.buffers = kernel.allocate(min(chunk_steps, n_steps), decimate)
+        self.x = np.ascontiguousarray(x0, dtype=float)
+        self.done = 0       # steps done and handed on
+        self.t_stop = 0.0   # time of the last step handed on, s
+        self._rows = 0
+
+    def integrate(self):
+        """Integrate the next chunk: ``(t, states, aux, diverged state index or -1)`` of
+        its new rows (views of the output arrays, valid until the next call)."""
+        out_t, out_x, out_aux, status = self.buffers
+        n = min(self.chunk_steps, self.n_steps - self.done)
+        self._rows = rows = kernel.run_grid(self.x, self.p, self.table, self.tones,
+                                            self.done * self.dt, self.dt, n, self.decimate,
+                                            self.bounds, out_t, out_x, out_aux, status)
+        # after the first chunk, row 0 repeats the previous chunk's last row
+        sl = slice(0 if self.done == 0 else 1, rows)
+        # the kernel's t0 + k dt differs from the one-piece run's (done + k) dt in the
+        # last bit; the step count is exact, so rebuild t from it
+        t = np.rint(out_t[sl] / self.dt) * self.dt
+        return t, out_x[sl], out_aux[sl], int(status[1])
+
+    def commit(self) -> None:
+        """The chunk was handed on: the next one starts from its last state."""
+        _, out_x, _, status = self.buffers
+        self.done += int(status[0])
+        self.t_stop = self.done * self.dt
+        self.x = out_x[self._rows - 1].copy()
 
 
 def _memory_limit() -> int:
@@ -428,43 +371,6 @@ def simulate(scenario: Scenario, t_end: float, *, dt: float | None = None,
                      meta={**_meta(scenario), "dt_s": dt, "decimate": int(est.decimate),
                            "events": [str(e) for e in events],
                            "warnings": list(summary.warnings)})
-
-
-def channels(t, x, aux, w1, names: Sequence[str] | None = None) -> dict:
-    """Named output channels from the kernel's state and aux rows (SI).
-
-    ``names`` selects channels (default all); only those are computed.
-    """
-    want = None if names is None else set(names)
-
-    def need(*keys):
-        return want is None or any(k in want for k in keys)
-
-    out = {}
-    if need("i_a", "i_b", "i_c"):
-        ig = (aux[:, m.A_IG_D] + 1j * aux[:, m.A_IG_Q]) * np.exp(1j * w1 * t)
-        out["i_a"] = ig.real
-        out["i_b"] = (ig * np.exp(-2j * math.pi / 3)).real
-        out["i_c"] = (ig * np.exp(2j * math.pi / 3)).real
-        del ig
-    if need("p_w", "q_var"):
-        vt = aux[:, m.A_VT_D] + 1j * aux[:, m.A_VT_Q]
-        igdq = aux[:, m.A_IG_D] + 1j * aux[:, m.A_IG_Q]
-        s = 1.5 * vt * np.conj(igdq)
-        out["p_w"] = s.real
-        out["q_var"] = s.imag
-        del vt, igdq, s
-    out["v_dc"] = x[:, m.X_VDC].copy()
-    out["f_pll_hz"] = aux[:, m.A_W_PLL] / (2 * math.pi)
-    for k, name in enumerate(m.AUX_NAMES):
-        if name not in out and need(name):
-            out[name] = aux[:, k].copy()
-    for k, name in enumerate(m.STATE_NAMES):
-        if name not in out and need(name):
-            out[name] = x[:, k].copy()
-    if want is None:
-        return out
-    return {k: out[k] for k in names}
 
 
 def simulate_device(scenario: Scenario, t_end: float, *, dt: float,
