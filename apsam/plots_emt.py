@@ -1,8 +1,13 @@
-"""Plots of EMT runs (data in, figure out; never called by the numerics)."""
+"""Plots of EMT runs (data in, figure out; never called by the numerics).
+
+Each function returns a :class:`matplotlib.figure.Figure` built directly (no global
+figure registry, no backend to choose): save it with ``fig.savefig``.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.figure import Figure
 
 
 def plot_waveforms(result, axes=None):
@@ -17,10 +22,9 @@ def plot_waveforms(result, axes=None):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
     if axes is None:
-        fig, axes = plt.subplots(5, 1, figsize=(8, 9), sharex=True)
+        fig = Figure(figsize=(8, 9))
+        axes = fig.subplots(5, 1, sharex=True)
     else:
         fig = axes[0].figure
     ch, t = result.channels, result.t
@@ -48,11 +52,9 @@ def plot_krp_step(runs, ax=None):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
     if ax is None:
-        fig, ax = plt.subplots(len(runs), 1, figsize=(8, 2.6 * len(runs)), sharex=True)
-        ax = np.atleast_1d(ax)
+        fig = Figure(figsize=(8, 2.6 * len(runs)))
+        ax = np.atleast_1d(fig.subplots(len(runs), 1, sharex=True))
     else:
         fig = ax[0].figure
     for a, (label, res) in zip(ax, runs, strict=True):

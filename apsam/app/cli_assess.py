@@ -7,7 +7,7 @@
                  [--form admittance|impedance] [--estimator NAME] [--noise REL]
                  [--json] [--plot DIR [--force]]
 
-``DATA`` is a CSV, NPZ or MAT file (design.md item 7), or the word ``example`` for the
+``DATA`` is a CSV, NPZ or MAT file (the formats of :mod:`apsam.io`), or the word ``example`` for the
 bundled exact synthetic data set (``apsam/data/example_admittance.csv``, built by
 ``examples/make_example_data.py``); for the example the grid recorded in its metadata is
 used when no grid option is given.

@@ -102,9 +102,9 @@ def run_simulate(args) -> int:
     """``apsam simulate``."""
     from emt.devices.dfig.equilibrium import operating_point
     from emt.devices.dfig.events import parse_event
-    from emt.devices.dfig.ratings import format_checks, operating_report
+    from emt.devices.dfig.ratings import operating_report
     from emt.devices.dfig.simulation import estimate_record
-    from emt.recording import MEMORY_BUDGET_BYTES, check_disk
+    from emt.recording import MEMORY_BUDGET_BYTES
 
     scenario = _scenario(args)
     events = [parse_event(e) for e in args.events] + [_parse_dip(d) for d in args.dips]
@@ -118,22 +118,7 @@ def run_simulate(args) -> int:
         raise InputError(f"the run would take {est.describe()}: more than {MAX_STEPS:.0e} "
                          "steps (days of computing); shorten --t-end or lengthen --dt")
     in_memory = est.work_bytes <= budget
-    files, parts_dir = {}, None
-    if args.out:
-        out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise InputError(f"{out}: exists and is not a directory")
-        existing = [out / f"waveforms.{k}" for k in ("npz", "csv", "png")]
-        existing.append(out / "waveforms" / "manifest.json")
-        for path in existing:
-            if path.exists() and not args.force:
-                raise InputError(f"{path}: file exists (use --force to overwrite)")
-        check_disk(est, out)
-        if in_memory:
-            files = {k: out / f"waveforms.{k}" for k in ("npz", "csv", "png")}
-        else:
-            parts_dir = out / "waveforms"
-            files = {"record": parts_dir, "png": out / "waveforms.png"}
+    files, parts_dir = _output_files(args, est, in_memory)
     op = operating_point(scenario)
     op_checks, op_warnings = operating_report(scenario, op, strict=args.strict)
     for w in op_warnings:
@@ -164,18 +149,7 @@ def run_simulate(args) -> int:
                          "decimate": est.decimate,
                          "layout": "parts" if parts_dir else "npz" if files else None},
               "files": {k: str(v) for k, v in written.items()}}
-    if args.json:
-        print(json.dumps(result, allow_nan=True))
-    else:
-        for key, value in result.items():
-            if key == "warnings":
-                print("warnings:" + ("" if value else " none"))
-                for w in value:
-                    print(f"  - {w}")
-            elif key == "ratings":
-                print(f"ratings: {format_checks(value)}")
-            else:
-                print(f"{key}: {value}")
+    _print_result(result, as_json=args.json)
     if summary.status == "interrupted":
         kept = (f"the partial record in {parts_dir or files.get('npz')} is readable "
                 "(emt.recording.read_waveforms)" if files else "nothing was recorded")
@@ -185,6 +159,47 @@ def run_simulate(args) -> int:
     if args.strict and run_warnings:
         raise InputError("--strict: " + "; ".join(run_warnings))
     return 0
+
+
+def _output_files(args, est, in_memory: bool):
+    """``(files, parts_dir)`` of ``--out``: the NPZ, CSV and PNG paths of an in-memory
+    record, or the parts directory and the PNG of a streamed one (``({}, None)`` without
+    ``--out``). InputError when a file exists without ``--force`` or the disk is too small."""
+    from emt.recording import check_disk
+
+    if not args.out:
+        return {}, None
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a directory")
+    existing = [out / f"waveforms.{k}" for k in ("npz", "csv", "png")]
+    existing.append(out / "waveforms" / "manifest.json")
+    for path in existing:
+        if path.exists() and not args.force:
+            raise InputError(f"{path}: file exists (use --force to overwrite)")
+    check_disk(est, out)
+    if in_memory:
+        return {k: out / f"waveforms.{k}" for k in ("npz", "csv", "png")}, None
+    parts_dir = out / "waveforms"
+    return {"record": parts_dir, "png": out / "waveforms.png"}, parts_dir
+
+
+def _print_result(result: dict, *, as_json: bool) -> None:
+    """``apsam simulate``'s result: one JSON object, or one ``key: value`` line each."""
+    from emt.devices.dfig.ratings import format_checks
+
+    if as_json:
+        print(json.dumps(result, allow_nan=True))
+        return
+    for key, value in result.items():
+        if key == "warnings":
+            print("warnings:" + ("" if value else " none"))
+            for w in value:
+                print(f"  - {w}")
+        elif key == "ratings":
+            print(f"ratings: {format_checks(value)}")
+        else:
+            print(f"{key}: {value}")
 
 
 #: Most integration steps ``apsam simulate`` starts: the kernel did about 2.5e6 steps/s on
@@ -296,16 +311,9 @@ _PLOTTED = ("i_a", "p_w", "q_var", "v_dc", "f_pll_hz")
 
 
 def _save_plot(res, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
     from apsam.plots_emt import plot_waveforms
 
-    fig = plot_waveforms(res)
-    fig.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
+    plot_waveforms(res).savefig(path, dpi=110)
 
 
 def _plot_parts(parts_dir, path, meta):

@@ -102,36 +102,10 @@ def _plan_from(args, f1_hz: float):
 
 def run(args) -> int:
     out = Path(args.out)
-    if out.suffix.lower() not in (".csv", ".npz"):
-        raise InputError(f"--out {out}: use a .csv or .npz file")
-    if not out.parent.exists():
-        raise InputError(f"--out {out}: directory {out.parent} does not exist")
-    if args.noise and args.seed is None:
-        raise InputError("--noise needs --seed N (the noise is seeded)")
-    if args.noise < 0:
-        raise InputError(f"--noise must be >= 0, got {args.noise}")
     part = partial_path(out)
-    # an adaptive sweep keeps one checkpoint per round (OUT.r0.partial.jsonl, ...)
-    has_part = part.exists() or (args.adaptive and _round_checkpoint(part, 0).exists())
-    if args.resume and out.exists() and not has_part and not args.force:
-        raise InputError(f"--resume: {out} is complete (no checkpoint {part} left); use "
-                         "--force to sweep again")
-    if out.exists() and not (args.force or (args.resume and has_part)):
-        raise InputError(f"--out {out}: file exists (use --resume to continue its sweep or "
-                         "--force to overwrite it)")
-    if args.resume and not has_part and not args.force:
-        raise InputError(f"--resume: no checkpoint {part} to resume")
+    _check_out(args, out, part)
     check_executor(args)
-
-    adaptive_only = {"--tol-sigma": args.tol_sigma, "--tol-omega": args.tol_omega,
-                     "--max-points": args.max_points}
-    if not args.adaptive:
-        for name, value in adaptive_only.items():
-            if value is not None:
-                raise InputError(f"{name} needs --adaptive")
-    elif args.plan is not None or args.freqs is not None:
-        raise InputError("--adaptive starts from a uniform plan: use --df/--fmin/--fmax, "
-                         "not --plan or --freqs")
+    _check_adaptive_options(args)
 
     from emt.devices.dfig.ratings import scenario_warnings
     from sweep.rig import as_rig
@@ -144,32 +118,9 @@ def run(args) -> int:
                        if rig.meta.get("device") == "emt" else [])
     for w in rating_warnings:
         print(f"apsam sweep: warning: {w}", file=sys.stderr)
-    common = dict(amplitude=args.amplitude, settle_s=args.settle, workers=args.workers,
-                  executor=args.executor, scheduler=args.scheduler, noise=args.noise,
-                  seed=args.seed or 0, mirror=not args.no_mirror,
-                  multitone=not args.no_multitone, adaptive_step=not args.no_adaptive_step,
-                  resume=args.resume, quiet=args.quiet)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if args.adaptive:
-            from .adaptive import (
-                DEFAULT_DF0_HZ,
-                DEFAULT_TOL_OMEGA,
-                DEFAULT_TOL_SIGMA,
-                adaptive_sweep,
-            )
-
-            resp = adaptive_sweep(
-                rig, tol_sigma=args.tol_sigma if args.tol_sigma is not None
-                else DEFAULT_TOL_SIGMA,
-                tol_omega=args.tol_omega if args.tol_omega is not None else DEFAULT_TOL_OMEGA,
-                max_points=args.max_points, df0_hz=args.df or DEFAULT_DF0_HZ,
-                fmin_hz=args.fmin if args.fmin is not None else "-1000",
-                fmax_hz=args.fmax if args.fmax is not None else "1000",
-                checkpoint_prefix=part.with_suffix("").with_suffix(""), **common)
-        else:
-            plan = _plan_from(args, rig.f1_hz)
-            resp = run_sweep(rig, plan, checkpoint=part, **common)
+        resp = _measure(args, rig, part)
     for w in caught:
         print(f"apsam sweep: warning: {w.message}", file=sys.stderr)
     meta = dict(resp.meta)
@@ -196,6 +147,64 @@ def run(args) -> int:
     if args.adaptive and not meta["adaptive"]["converged"]:
         return 1
     return 1 if failed else 0
+
+
+def _check_out(args, out: Path, part: Path) -> None:
+    """InputError for a bad ``--out``, noise setting, or ``--resume``/``--force`` against
+    the output and its checkpoint ``part``."""
+    if out.suffix.lower() not in (".csv", ".npz"):
+        raise InputError(f"--out {out}: use a .csv or .npz file")
+    if not out.parent.exists():
+        raise InputError(f"--out {out}: directory {out.parent} does not exist")
+    if args.noise and args.seed is None:
+        raise InputError("--noise needs --seed N (the noise is seeded)")
+    if args.noise < 0:
+        raise InputError(f"--noise must be >= 0, got {args.noise}")
+    # an adaptive sweep keeps one checkpoint per round (OUT.r0.partial.jsonl, ...)
+    has_part = part.exists() or (args.adaptive and _round_checkpoint(part, 0).exists())
+    if args.resume and out.exists() and not has_part and not args.force:
+        raise InputError(f"--resume: {out} is complete (no checkpoint {part} left); use "
+                         "--force to sweep again")
+    if out.exists() and not (args.force or (args.resume and has_part)):
+        raise InputError(f"--out {out}: file exists (use --resume to continue its sweep or "
+                         "--force to overwrite it)")
+    if args.resume and not has_part and not args.force:
+        raise InputError(f"--resume: no checkpoint {part} to resume")
+
+
+def _check_adaptive_options(args) -> None:
+    """``--tol-sigma``/``--tol-omega``/``--max-points`` need ``--adaptive``, which in turn
+    excludes ``--plan`` and ``--freqs``."""
+    adaptive_only = {"--tol-sigma": args.tol_sigma, "--tol-omega": args.tol_omega,
+                     "--max-points": args.max_points}
+    if not args.adaptive:
+        for name, value in adaptive_only.items():
+            if value is not None:
+                raise InputError(f"{name} needs --adaptive")
+    elif args.plan is not None or args.freqs is not None:
+        raise InputError("--adaptive starts from a uniform plan: use --df/--fmin/--fmax, "
+                         "not --plan or --freqs")
+
+
+def _measure(args, rig, part: Path):
+    """The sweep of ``rig`` as the options ask: adaptive, or on the plan of ``--plan``,
+    ``--df`` or ``--freqs``, checkpointed next to ``--out``."""
+    common = dict(amplitude=args.amplitude, settle_s=args.settle, workers=args.workers,
+                  executor=args.executor, scheduler=args.scheduler, noise=args.noise,
+                  seed=args.seed or 0, mirror=not args.no_mirror,
+                  multitone=not args.no_multitone, adaptive_step=not args.no_adaptive_step,
+                  resume=args.resume, quiet=args.quiet)
+    if not args.adaptive:
+        return run_sweep(rig, _plan_from(args, rig.f1_hz), checkpoint=part, **common)
+    from .adaptive import DEFAULT_DF0_HZ, DEFAULT_TOL_OMEGA, DEFAULT_TOL_SIGMA, adaptive_sweep
+
+    return adaptive_sweep(
+        rig, tol_sigma=args.tol_sigma if args.tol_sigma is not None else DEFAULT_TOL_SIGMA,
+        tol_omega=args.tol_omega if args.tol_omega is not None else DEFAULT_TOL_OMEGA,
+        max_points=args.max_points, df0_hz=args.df or DEFAULT_DF0_HZ,
+        fmin_hz=args.fmin if args.fmin is not None else "-1000",
+        fmax_hz=args.fmax if args.fmax is not None else "1000",
+        checkpoint_prefix=part.with_suffix("").with_suffix(""), **common)
 
 
 def _round_checkpoint(part: Path, rnd: int) -> Path:

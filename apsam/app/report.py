@@ -341,7 +341,7 @@ def _s8(res, figs) -> list[str]:
     s = res["s8"]
     t = s["turbine"]
     out = ["## 8. Wind-speed study", "",
-           "Operating points from `emt/wind.py`: Heier's Cp(lambda, beta) curve "
+           "Operating points from `emt/devices/dfig/wind.py`: Heier's Cp(lambda, beta) curve "
            f"(lambda_opt = {fnum(s['tsr_opt'])}, Cp_max = {fnum(s['cp_max'])}), MPPT speed "
            f"proportional to wind up to {fnum(t['speed_rated_pu'])} pu at "
            f"{fnum(t['v_rated_m_s'])} m/s, clipped at {fnum(t['speed_min_pu'])} pu; "
@@ -356,7 +356,8 @@ def _s8(res, figs) -> list[str]:
     out += table(["wind (m/s)", "speed (pu)", "stator P (pu)", "Cp", "our verdict",
                   "our critical pole", "eigenvalue", "seed verdict (Fig. dif_Vw1)"], rows)
     out += ["The seed gives no turbine data and no numbers for this figure, only verdicts; "
-            "ours follow from the assumed turbine (emt/wind.py docstring) and our model. "
+            "ours follow from the assumed turbine (emt/devices/dfig/wind.py docstring) and our "
+            "model. "
             "Compare the trend: lower wind, lower power and speed, smaller margin.", ""]
     out += _img(figs, CaseKey(Section.WIND), "idta", "IDTA per wind speed")
     return out

@@ -15,11 +15,10 @@ Frames. The channels fitted (``i_g_d``, ``i_g_q``, ``v_dc``, ``f_pll_hz``) are r
 bus-frame (dq) quantities, so the fit gives the dq-frame pair ``sigma +- j w_d``. In the
 stationary frame (phase currents) that mode shows at ``w1 + w_d`` and ``w1 - w_d``, the MSD
 zero pair ``sigma + j(w1 +- w_d)`` (seed eq. 7, :mod:`apsam.app.branches`). Every pole
-reported here is the
-stationary-frame pole of ONE branch, named ``"f1+fd"`` or ``"f1-fd"``: the branch on which the
-fitted mode carries the larger phase-current amplitude (read from the fitted complex
-amplitudes of ``i_g_d`` and ``i_g_q``, see :func:`branch_amplitudes`). The other branch is
-given as ``imag_mirror``.
+reported here is the stationary-frame pole of ONE branch, named ``"f1+fd"`` or ``"f1-fd"``:
+the branch on which the fitted mode carries the larger phase-current amplitude (read from
+the fitted complex amplitudes of ``i_g_d`` and ``i_g_q``, see :func:`branch_amplitudes`).
+The other branch is given as ``imag_mirror``.
 
 This module ties the packages together (like the command line): it imports :mod:`emt` and
 :mod:`sweep` lazily. The results live in :mod:`apsam.app.validation_results`, the fit
