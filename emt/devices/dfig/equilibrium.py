@@ -9,6 +9,10 @@ The operating point fixes the terminal voltage magnitude (``operating.v_terminal
 the stator's active and reactive power at the terminal; the infinite bus's voltage follows
 (its angle is the frame's reference, 0). The rotor-current references are the solved rotor
 currents (fixed references, no outer power loop); the GSC runs at zero q-axis current.
+
+A solved operating point is kept on disk (:mod:`.op_cache`, exact float64), so a command
+that needs an equilibrium solved before neither solves it again nor imports
+``scipy.optimize`` (imported here only when a solve runs).
 """
 
 from __future__ import annotations
@@ -17,11 +21,11 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy import optimize
 
 from emt.errors import InputError
 
 from . import model as m
+from . import op_cache
 from .packing import bases, network_rlc, pack, state_scales
 from .params import Params
 
@@ -158,6 +162,12 @@ def operating_point(scenario) -> OperatingPoint:
         transferred over the given network).
     """
     params: Params = getattr(scenario, "params", scenario)
+    return op_cache.cached(OperatingPoint, params, _solve)
+
+
+def _solve(params: Params) -> OperatingPoint:
+    from scipy import optimize  # here, not at import: a cached operating point needs none
+
     x_guess, ir_ref, v_bus = phasor_solution(params)
     p = pack(params, ir_ref=ir_ref, v_src=v_bus, tm=shaft_torque(x_guess, pack(params)))
     scales = state_scales(params)
