@@ -222,50 +222,20 @@ def adaptive_sweep(scenario_or_runner, *, tol_sigma: float = DEFAULT_TOL_SIGMA,
         ``mirrored``, ``runs``, ``n_points``, estimate ``sigma``/``omega``/``freq_hz``,
         ``stable``, ``resolved``, ``unresolved``, ``wall_s``), ``converged`` and ``reason``.
     """
-    from apsam.assess import assess
-
     rig = as_rig(scenario_or_runner, overrides)
     if grid is None:
         grid = default_grid(rig)
     _check_settings(tol_sigma, tol_omega, max_points)
-    f1 = to_fraction(repr(float(rig.f1_hz)))
-    df_min = to_fraction(df_min_hz, "df_min")
-    base = uniform_plan(df0_hz, fmin_hz, fmax_hz, f1)
-    lo, hi = base.freqs[0], base.freqs[-1]
-    if df_min <= 0:
-        raise InputError(f"df_min must be positive, got {df_min}")
-    new = list(base.freqs)
-    if max_points is not None and len(new) > max_points:
-        raise InputError(f"--max-points {max_points} is below the {len(new)} points of the "
-                         f"initial plan (df0 = {df0_hz} Hz over [{lo}, {hi}] Hz)")
+    f1, df_min, base = _initial_plan(rig, fmin_hz, fmax_hz, df0_hz, df_min_hz, max_points)
     st = _Rounds(rig, f1, dict(checkpoint_prefix=checkpoint_prefix, resume=resume,
                                quiet=quiet, seed=seed, **sweep_kw))
-    prev = None
-    converged, reason = False, ""
-    for rnd in range(max_rounds + 1):
-        t0 = time.perf_counter()
-        mirrored, to_measure, n_runs = st.measure(rnd, new)
-        measured = sorted(st.mats)
-        a = assess(_merge(measured, st.mats, rig.f1_hz, {}), grid, form=form)
-        cur = _estimate(a)
-        ds, dw = _moved(prev, cur, rig.f1_hz)
-        st.history.append(_round_record(rnd, measured, len(new), len(mirrored),
-                                        len(to_measure), n_runs, a, ds, dw, t0))
-        if a.resolved and ds < tol_sigma and dw < tol_omega:
-            converged, reason = True, (f"resolved and the critical-zero estimate moved by "
-                                       f"{ds:.3g} 1/s, {dw:.3g} rad/s (< {tol_sigma}, "
-                                       f"{tol_omega})")
-            break
-        prev = cur
-        new = refinement_points(measured, [(u.fmin_hz, u.fmax_hz) for u in a.unresolved],
-                                _centres(a, grid, f1), df_min=df_min, fmin=lo, fmax=hi, f1=f1)
-        reason, new = _next_round(new, a, ds, dw, rnd == max_rounds, max_rounds, max_points,
-                                  len(measured))
-        if reason:
-            break
+    converged, reason = st.run(grid, form, list(base.freqs), tol=(tol_sigma, tol_omega),
+                               df_min=df_min, band=(base.freqs[0], base.freqs[-1]),
+                               max_rounds=max_rounds, max_points=max_points)
     final = _merge(sorted(st.mats), st.mats, rig.f1_hz, {})
     if not converged:
         warnings.warn(f"adaptive sweep not converged: {reason}", stacklevel=2)
+    lo, hi = base.freqs[0], base.freqs[-1]
     settings = {
         "tol_sigma": float(tol_sigma), "tol_omega": float(tol_omega),
         "max_points": max_points, "max_rounds": max_rounds, "df0_hz": str(Fraction(df0_hz)),
@@ -285,6 +255,21 @@ def _check_settings(tol_sigma: float, tol_omega: float, max_points: int | None) 
     if max_points is not None and max_points < 16:
         raise InputError(f"--max-points must be at least 16 (an assessment needs them), got "
                          f"{max_points}")
+
+
+def _initial_plan(rig: Rig, fmin_hz, fmax_hz, df0_hz, df_min_hz, max_points: int | None):
+    """``(f1, df_min, plan)``: the fundamental and the finest step (Hz, exact) and the
+    initial uniform plan; InputError for a bad step or a plan above ``max_points``."""
+    f1 = to_fraction(repr(float(rig.f1_hz)))
+    df_min = to_fraction(df_min_hz, "df_min")
+    base = uniform_plan(df0_hz, fmin_hz, fmax_hz, f1)
+    lo, hi = base.freqs[0], base.freqs[-1]
+    if df_min <= 0:
+        raise InputError(f"df_min must be positive, got {df_min}")
+    if max_points is not None and len(base.freqs) > max_points:
+        raise InputError(f"--max-points {max_points} is below the {len(base.freqs)} points "
+                         f"of the initial plan (df0 = {df0_hz} Hz over [{lo}, {hi}] Hz)")
+    return f1, df_min, base
 
 
 class _Rounds:
@@ -326,6 +311,37 @@ class _Rounds:
                 self.mats[to_fraction(repr(float(fr)))] = m
         self.total_runs += n_runs
         return mirrored, to_measure, n_runs
+
+    def run(self, grid, form: str, new: list[Fraction], *, tol: tuple[float, float],
+            df_min: Fraction, band: tuple[Fraction, Fraction], max_rounds: int,
+            max_points: int | None) -> tuple[bool, str]:
+        """Measure and assess round after round from the frequencies ``new``, refining
+        until converged (``tol`` = sigma 1/s, omega rad/s) or stopped; ``(converged,
+        reason)``."""
+        from apsam.assess import assess
+
+        prev = None
+        for rnd in range(max_rounds + 1):
+            t0 = time.perf_counter()
+            mirrored, to_measure, n_runs = self.measure(rnd, new)
+            measured = sorted(self.mats)
+            a = assess(_merge(measured, self.mats, self.rig.f1_hz, {}), grid, form=form)
+            cur = _estimate(a)
+            ds, dw = _moved(prev, cur, self.rig.f1_hz)
+            self.history.append(_round_record(rnd, measured, len(new), len(mirrored),
+                                              len(to_measure), n_runs, a, ds, dw, t0))
+            if a.resolved and ds < tol[0] and dw < tol[1]:
+                return True, (f"resolved and the critical-zero estimate moved by "
+                              f"{ds:.3g} 1/s, {dw:.3g} rad/s (< {tol[0]}, {tol[1]})")
+            prev = cur
+            new = refinement_points(measured, [(u.fmin_hz, u.fmax_hz) for u in a.unresolved],
+                                    _centres(a, grid, self.f1), df_min=df_min, fmin=band[0],
+                                    fmax=band[1], f1=self.f1)
+            reason, new = _next_round(new, a, ds, dw, rnd == max_rounds, max_rounds,
+                                      max_points, len(measured))
+            if reason:
+                return False, reason
+        return False, ""  # pragma: no cover - the last round always stops with a reason
 
     def meta(self, plan: dict, settings: dict, n_points: int) -> dict:
         """The result's meta: the first sweep's, with the plan, the runs, the failures and
