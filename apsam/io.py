@@ -1,4 +1,4 @@
-"""Reading and writing frequency responses: CSV, NPZ and MATLAB ``.mat`` (design.md item 7).
+"""Reading and writing frequency responses: CSV, NPZ and MATLAB ``.mat``.
 
 CSV is the exchange format::
 
@@ -127,12 +127,42 @@ def read_csv(path, *, f1_hz: float | None = None, frame: str | None = None
     """
     path = Path(path)
     where = str(path)
+    meta, header, rows = _csv_lines(_csv_text(path), where)
+    kind, wanted, index = _csv_columns_of(header, meta, where)
+    if not rows:
+        raise InputError(f"{where}: no data rows")
+    values = _csv_values(rows, len(header[1]), wanted, index, where)
+    f1 = _f1_from(meta, f1_hz, where)
+    frame = _frame_from(meta, frame, where)
+    # assign the parts (not re + 1j * im, which turns an imaginary -0.0 into +0.0)
+    matrix = np.empty((len(rows), 4), dtype=complex)
+    matrix.real = values[:, 1::2]
+    matrix.imag = values[:, 2::2]
+    matrix = matrix.reshape(-1, 2, 2)
+    freq = values[:, 0]
+    _check_no_duplicate_rows(freq, rows, where)
+    freq, matrix = _into_msd(freq, matrix, frame, f1, meta, where)
+    meta.setdefault("source_file", str(path))
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        return FrequencyResponse(freq, matrix, f1_hz=f1, kind=kind, meta=meta)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
+def _csv_text(path: Path) -> str:
+    """The file's text (UTF-8, a byte-order mark dropped); :class:`InputError` if unreadable."""
+    try:
+        return path.read_text(encoding="utf-8-sig")
     except OSError as exc:
-        raise InputError(f"{where}: cannot read file ({exc.strerror or exc})") from None
+        raise InputError(f"{path}: cannot read file ({exc.strerror or exc})") from None
     except UnicodeDecodeError:
-        raise InputError(f"{where}: not a text (UTF-8) CSV file") from None
+        raise InputError(f"{path}: not a text (UTF-8) CSV file") from None
+
+
+def _csv_lines(text: str, where: str):
+    """``(meta, (header line number, header cells), [(line number, cells), ...])`` of a CSV
+    text: ``# key = value`` lines before the header are the metadata, other comment lines
+    and blank lines are skipped."""
     meta: dict = {}
     header = None
     rows: list[tuple[int, list[str]]] = []
@@ -152,6 +182,12 @@ def read_csv(path, *, f1_hz: float | None = None, frame: str | None = None
             rows.append((lineno, cells))
     if header is None:
         raise InputError(f"{where}: no header line (expected 'freq_hz,y11_re,...')")
+    return meta, header, rows
+
+
+def _csv_columns_of(header, meta: dict, where: str):
+    """``(kind, wanted columns, {column: index in the header})`` from the header (``y11_re``:
+    admittance, ``z11_re``: impedance), checked against a ``# kind`` line (popped)."""
     hline, names = header
     lowered = [n.lower() for n in names]
     if "y11_re" in lowered:
@@ -170,13 +206,18 @@ def read_csv(path, *, f1_hz: float | None = None, frame: str | None = None
         if col not in lowered:
             raise InputError(f"{where}, line {hline}: missing column '{col}'")
         index[col] = lowered.index(col)
-    if not rows:
-        raise InputError(f"{where}: no data rows")
+    return kind, wanted, index
+
+
+def _csv_values(rows, n_names: int, wanted: list[str], index: dict[str, int],
+                where: str) -> np.ndarray:
+    """The ``wanted`` columns of the data rows as finite floats, shape (rows, columns);
+    :class:`InputError` naming line and column of a short row or a bad cell."""
     values = np.empty((len(rows), len(wanted)))
     for r, (lineno, cells) in enumerate(rows):
-        if len(cells) != len(names):
+        if len(cells) != n_names:
             raise InputError(
-                f"{where}, line {lineno}: {len(cells)} cells, the header has {len(names)}"
+                f"{where}, line {lineno}: {len(cells)} cells, the header has {n_names}"
             )
         for c, col in enumerate(wanted):
             cell = cells[index[col]]
@@ -189,26 +230,17 @@ def read_csv(path, *, f1_hz: float | None = None, frame: str | None = None
             if not np.isfinite(v):
                 raise InputError(f"{where}, line {lineno}, column {col}: value is {cell}")
             values[r, c] = v
-    f1 = _f1_from(meta, f1_hz, where)
-    frame = _frame_from(meta, frame, where)
-    # assign the parts (not re + 1j * im, which turns an imaginary -0.0 into +0.0)
-    matrix = np.empty((len(rows), 4), dtype=complex)
-    matrix.real = values[:, 1::2]
-    matrix.imag = values[:, 2::2]
-    matrix = matrix.reshape(-1, 2, 2)
-    freq = values[:, 0]
+    return values
+
+
+def _check_no_duplicate_rows(freq: np.ndarray, rows, where: str) -> None:
+    """Raise :class:`InputError` naming the two lines of the first duplicate frequency."""
     order = np.argsort(freq, kind="stable")
     same = np.flatnonzero(np.diff(freq[order]) == 0)
     if same.size:
         first, second = sorted((rows[order[same[0]]][0], rows[order[same[0] + 1]][0]))
         raise InputError(f"{where}, lines {first} and {second}: duplicate frequency "
                          f"{freq[order[same[0]]]:g} Hz")
-    freq, matrix = _into_msd(freq, matrix, frame, f1, meta, where)
-    meta.setdefault("source_file", str(path))
-    try:
-        return FrequencyResponse(freq, matrix, f1_hz=f1, kind=kind, meta=meta)
-    except InputError as exc:
-        raise InputError(f"{where}: {exc}") from None
 
 
 def _first_duplicate(freq: np.ndarray):

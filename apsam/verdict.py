@@ -187,37 +187,75 @@ def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
     notes: list[str] = list(path.hard)
     unresolved: list[UnresolvedInterval] = []
     resolved = not path.hard
-    count = path.count
     suspects = _suspects(prep, path, model)
-
-    def flag(fmin, fmax, text):
-        unresolved.append(UnresolvedInterval(float(fmin), float(fmax), text))
-
     if model is not None and not model.converged:
         notes.append(f"the global model fits the scan to {model.fit_residual:.2g} (relative "
                      f"RMS), above its noise level {noise_rel:.2g}: the data are not "
                      "smooth to their noise somewhere")
+    ok = _settle_suspects(model, suspects, notes, unresolved)
+    resolved = resolved and ok
+    count = _hybrid_correction(prep, form, model, suspects, path.count, notes)
+    ok = _check_range(prep, path, model, notes, unresolved)
+    resolved = resolved and ok
+    model_count, agrees, ok = _compare_counts(prep, model, cp_local, count, notes)
+    resolved = resolved and ok
+    if gnc_disagrees and not suspects:
+        resolved = False
+        notes.append("the GNC's count differs from the D trajectory's on the same samples: the "
+                     "data are too sparse somewhere; refine the sampling")
+    ok = _check_near_axis(prep, model, cp_local, notes, unresolved)
+    resolved = resolved and ok
+    cp = choose_critical_pole(prep, cp_local, model, notes, requested=estimator_requested)
+    resolved = _check_pole(cp, count, resolved, notes)
+    if resolved and cp is None:
+        notes.append("no critical pole: neither the local fits nor the global model locate a "
+                     "zero of D in the data band")
+    return Decision(count, bool(resolved and count is not None), notes, unresolved, cp, agrees,
+                    model_count)
+
+
+def _settle_suspects(model, suspects, notes: list[str],
+                     unresolved: list[UnresolvedInterval]) -> bool:
+    """Rule 1: whether the model settles every suspect interval. An unsettled one is flagged
+    in ``unresolved`` and ``notes``; a settled one that is not a mere ambiguity is noted."""
+    ok = True
     for s in suspects:
-        ok, why = (False, "there is no model to settle it") if model is None else \
+        settled, why = (False, "there is no model to settle it") if model is None else \
             ev.settled(model, s)
-        if not ok:
-            resolved = False
-            flag(s.fmin_hz, s.fmax_hz, f"{s.text}; {why}")
+        if not settled:
+            ok = False
+            unresolved.append(UnresolvedInterval(float(s.fmin_hz), float(s.fmax_hz),
+                                                 f"{s.text}; {why}"))
             notes.append(f"[{s.fmin_hz:g}, {s.fmax_hz:g}] Hz: {s.text} ({why}); add samples "
                          "there")
         elif s.kind != "ambiguous":
             notes.append(s.text)
-    if suspects and model is not None and form == "admittance" and count is not None:
-        hybrid = _hybrid_count(prep, model, suspects)
-        if hybrid != count:
-            where = ", ".join(f"[{s.fmin_hz:g}, {s.fmax_hz:g}]" for s in suspects[:4])
-            notes.append(f"between samples in {where} Hz the path was taken from the global "
-                         f"model: the count is {hybrid}, the samples alone give {count}")
-        count = hybrid
+    return ok
+
+
+def _hybrid_correction(prep, form: str, model, suspects, count, notes: list[str]):
+    """Rule 1: the count with the model's D inserted in the suspect intervals (admittance
+    form, with a model and a count), noted when it differs from the samples' own count."""
+    if not (suspects and model is not None and form == "admittance" and count is not None):
+        return count
+    hybrid = _hybrid_count(prep, model, suspects)
+    if hybrid != count:
+        where = ", ".join(f"[{s.fmin_hz:g}, {s.fmax_hz:g}]" for s in suspects[:4])
+        notes.append(f"between samples in {where} Hz the path was taken from the global "
+                     f"model: the count is {hybrid}, the samples alone give {count}")
+    return hybrid
+
+
+def _check_range(prep, path, model, notes: list[str],
+                 unresolved: list[UnresolvedInterval]) -> bool:
+    """Rule 4 and the closure: False when a model zero at or beyond the data's ends is not
+    clearly stable, or the ends do not close the D curve and no converged model vouches for
+    the count."""
+    ok = True
     if model is not None:
         for s in ev.beyond_range(model, prep.f):
-            resolved = False
-            flag(s.fmin_hz, s.fmax_hz, s.text)
+            ok = False
+            unresolved.append(UnresolvedInterval(float(s.fmin_hz), float(s.fmax_hz), s.text))
             notes.append(s.text)
     if not path.wind.converged:
         w = path.wind
@@ -226,7 +264,14 @@ def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
                      f"directions {np.degrees(w.closure_gap_rad):.0f} deg from the expected "
                      "closure): extend the frequency range")
         if model is None or not model.converged:
-            resolved = False
+            ok = False
+    return ok
+
+
+def _compare_counts(prep, model, cp_local, count, notes: list[str]):
+    """Rule 2: ``(model count, agrees, ok)``: the model's count (:func:`_model_count`),
+    whether it equals ``count`` (None when either is missing), and False when there is no
+    model or the two disagree (noted, with the model's RHP zeros)."""
     model_count, settled_by_local = _model_count(prep, model, cp_local)
     agrees = None if (model_count is None or count is None) else bool(model_count == count)
     if settled_by_local and agrees:
@@ -235,34 +280,35 @@ def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
             for z in settled_by_local[:2]) + " poorly; the local estimate of the same zero "
             "settles its side of the axis")
     if model is None:
-        resolved = False
-    elif agrees is False:
-        resolved = False
+        return model_count, agrees, False
+    if agrees is False:
         rhp = [z for z in model.zeros if z.zero.real > 0]
         notes.append(f"the winding counts {count} RHP zero(s), the global model {model_count}"
                      + (" (" + ", ".join(f"{z.zero.real:.3g} {z.zero.imag:+.5g}j"
                                          for z in rhp[:4]) + ")" if rhp else "")
                      + ": the data do not settle the count; refine the sampling there")
-    if gnc_disagrees and not suspects:
-        resolved = False
-        notes.append("the GNC's count differs from the D trajectory's on the same samples: the "
-                     "data are too sparse somewhere; refine the sampling")
-    if model is not None:
-        for z in _near_axis_zeros(prep, model, cp_local):
-            resolved = False
-            flag(z.freq_hz - 0.5, z.freq_hz + 0.5,
-                 f"the model's zero {z.zero.real:.3g} {z.zero.imag:+.5g}j is within "
-                 f"{ev.SIGNIFICANCE:g} uncertainties ({z.uncertainty[0]:.2g} 1/s) of the axis")
-            notes.append(f"a zero of D at {z.zero.real:.3g} {z.zero.imag:+.5g}j "
-                         f"({z.freq_hz:.2f} Hz) is within {ev.SIGNIFICANCE:g} uncertainties "
-                         "of the axis: the margin is not significant")
-    cp = choose_critical_pole(prep, cp_local, model, notes, requested=estimator_requested)
-    resolved = _check_pole(cp, count, resolved, notes)
-    if resolved and cp is None:
-        notes.append("no critical pole: neither the local fits nor the global model locate a "
-                     "zero of D in the data band")
-    return Decision(count, bool(resolved and count is not None), notes, unresolved, cp, agrees,
-                    model_count)
+        return model_count, agrees, False
+    return model_count, agrees, True
+
+
+def _check_near_axis(prep, model, cp_local, notes: list[str],
+                     unresolved: list[UnresolvedInterval]) -> bool:
+    """Rule 3 for the model's zeros: False (each flagged and noted) when a zero that shapes
+    the path between samples is within the significance of the axis
+    (:func:`_near_axis_zeros`)."""
+    if model is None:
+        return True
+    ok = True
+    for z in _near_axis_zeros(prep, model, cp_local):
+        ok = False
+        unresolved.append(UnresolvedInterval(
+            float(z.freq_hz - 0.5), float(z.freq_hz + 0.5),
+            f"the model's zero {z.zero.real:.3g} {z.zero.imag:+.5g}j is within "
+            f"{ev.SIGNIFICANCE:g} uncertainties ({z.uncertainty[0]:.2g} 1/s) of the axis"))
+        notes.append(f"a zero of D at {z.zero.real:.3g} {z.zero.imag:+.5g}j "
+                     f"({z.freq_hz:.2f} Hz) is within {ev.SIGNIFICANCE:g} uncertainties "
+                     "of the axis: the margin is not significant")
+    return ok
 
 
 def _check_pole(cp, count, resolved: bool, notes: list[str]) -> bool:
