@@ -97,8 +97,8 @@ def bode_figure(f_dq, y_ref, curves: dict):
         i, j = divmod(k, 2)
         for label, y, style in [("PSCAD scan", y_ref, "k-")] + [
                 (lab, yy, st) for lab, (yy, st) in curves.items()]:
-            axes[0, k].loglog(f_dq, np.abs(y[:, i, j]), style, lw=1, label=label)
-            axes[1, k].semilogx(f_dq, np.degrees(np.angle(y[:, i, j])), style, lw=1)
+            axes[0, k].loglog(f_dq, np.abs(y[:, i, j]), style, lw=1, ms=2, label=label)
+            axes[1, k].semilogx(f_dq, np.degrees(np.angle(y[:, i, j])), style, lw=1, ms=2)
         axes[0, k].set_title(f"Y_{name} (dq, d on the PCC voltage)")
         axes[1, k].set_xlabel("dq frequency, Hz")
     axes[0, 0].set_ylabel("|Y|, S")
@@ -162,8 +162,9 @@ def report_own_sweep(f_dq, y_ref, params, device) -> None:
     print(line("  vs scan", errors(msd_to_dq(y_sw), y_ref)))
 
 
-def compare_sweep(path: Path, f_dq, y_ref, params, device) -> None:
-    """Our sweep CSV against the scan and against our linearisation."""
+def compare_sweep(path: Path, f_dq, y_ref, params, device) -> np.ndarray | None:
+    """Our sweep CSV against the scan and against our linearisation; returns the sweep on
+    the scan's dq points (NaN where it has none) or None."""
     sw = read_csv(path)
     f1 = sw.f1_hz
     ss = device.terminal_state_space(params)
@@ -177,9 +178,12 @@ def compare_sweep(path: Path, f_dq, y_ref, params, device) -> None:
     ok = (idx < len(sw)) & (np.abs(sw.freq_hz[np.minimum(idx, len(sw) - 1)] - fp) < 1e-6)
     if not ok.any():
         print("  shares no frequency with the scan's fp = f1 + f_dq grid")
-        return
+        return None
     y_sw = msd_to_dq(sw.matrix[idx[ok]])
     print(line(f"  vs scan ({ok.sum()} shared points)", errors(y_sw, y_ref[ok])))
+    out = np.full(y_ref.shape, np.nan, dtype=complex)
+    out[ok] = y_sw
+    return out
 
 
 def main(argv=None) -> int:
@@ -224,7 +228,9 @@ def main(argv=None) -> int:
     if args.own_sweep:
         report_own_sweep(f_dq, y_ref, params, device)
     if args.sweep is not None:
-        compare_sweep(args.sweep, f_dq, y_ref, params, device)
+        y_sw = compare_sweep(args.sweep, f_dq, y_ref, params, device)
+        if y_sw is not None:
+            curves["our sweep"] = (y_sw, "g.")
     if args.figure is not None:
         bode_figure(f_dq, y_ref, curves).savefig(args.figure, dpi=120)
         print(f"figure: {args.figure}")

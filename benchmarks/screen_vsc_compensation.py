@@ -25,6 +25,10 @@ the uncompensated operating point): APSAM on it per level and its boundary, what
 (``../shared/reference/external/ztool-2lvsc``, read, never copied), the same screening of
 the PSCAD scan itself (``y_vsc_msd.csv``, the grid of ``case.json``).
 
+With ``--sweep-each``: the project's sweep (``sweep.run_sweep``, seed plan) at every level's
+re-solved operating point, APSAM on it, and the boundary by bisection on those sweeps (one
+sweep per step, about 6 s each with 2 workers).
+
 The stability boundary is found by bisection on k (to 1e-4) for both truths and for the
 APSAM verdict (frozen). Unless ``--no-ringdown``: EMT runs at 35 % and 40 % (re-solved
 operating point, :data:`PULSE`), the growing mode fitted by the matrix pencil on the PCC
@@ -158,6 +162,31 @@ def data_screening(label: str, path: Path, r: float, ell: float, levels, f1: flo
     print(f"  boundary (APSAM verdict): {b[0]:.4f}..{b[1]:.4f}")
 
 
+def sweep_each(device, params, levels, args) -> None:
+    """APSAM on our sweep at each level's re-solved operating point; the boundary."""
+    import sweep
+
+    f1 = params.base.f_hz
+    overrides = tuple(args.set)
+
+    def run(k):
+        res = sweep.run_sweep(args.scenario, "seed", workers=args.workers,
+                              overrides=(*overrides, f"grid.compensation={k!r}"))
+        resp = FrequencyResponse(res.freq_hz, res.matrix, f1_hz=res.f1_hz)
+        br = device.network(at_level(params, k))
+        return assess(resp, SeriesRLC(br.r_ohm, br.l_h, br.c_f))
+
+    print("\nAPSAM on our sweep at each level's re-solved operating point:")
+    for k in levels:
+        t0 = time.perf_counter()
+        res = run(k)
+        print(f"  {k:.2f}: {'stable' if res.stable else 'UNSTABLE'} rhp={res.rhp_zeros} "
+              f"{'' if res.resolved else '(unresolved) '}{pole_text(res.critical_pole, f1)}"
+              f"  ({time.perf_counter() - t0:.1f} s wall)")
+    b = bisect(lambda k: run(k).stable, 0.25, 0.35, 1e-3)
+    print(f"  boundary (APSAM verdict on per-level sweeps): {b[0]:.4f}..{b[1]:.4f}")
+
+
 def ringdown(device, params, k: float) -> None:
     """EMT at level k (re-solved) against the eigenvalue and APSAM's pole."""
     p = at_level(params, k)
@@ -191,6 +220,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], help="group.field=value")
     ap.add_argument("--no-ringdown", action="store_true")
     ap.add_argument("--sweep", type=Path, help="our sweep (MSD CSV) to screen as well")
+    ap.add_argument("--sweep-each", action="store_true",
+                    help="sweep at every level's re-solved operating point and screen it")
+    ap.add_argument("--workers", type=int, default=2, help="sweep processes (--sweep-each)")
     args = ap.parse_args(argv)
     sc = load_scenario(args.scenario, overrides=tuple(args.set))
     device, params = sc.device, sc.params
@@ -228,6 +260,8 @@ def main(argv=None) -> int:
         case = json.loads((REF / "case.json").read_text())
         data_screening("the PSCAD scan", REF / "y_vsc_msd.csv", case["grid"]["R_ohm"],
                        case["grid"]["L_H"], levels, f1)
+    if args.sweep_each:
+        sweep_each(device, params, levels, args)
     if not args.no_ringdown:
         print("\nringdowns (re-solved operating point):")
         for k in (0.35, 0.40):
