@@ -1,8 +1,11 @@
 """The virtual frequency sweep: plan -> runs -> spectra -> Y_DFIG(j w) (seed III-A).
 
-:func:`run_sweep` designs the runs (:mod:`sweep.injection`), executes them
-(:mod:`sweep.executor`), keeps every finished run in a checkpoint (:mod:`sweep.checkpoint`)
-and assembles the MSD admittance with seed eq. TF_obtain.
+:func:`run_sweep` designs the runs (:mod:`sweep.injection`), takes the finished ones of a
+checkpoint it resumes (:mod:`sweep.checkpoint`), executes the others
+(:mod:`sweep.executor`), keeping each in the checkpoint as it finishes, and assembles the
+MSD admittance with seed eq. TF_obtain (:mod:`sweep.extraction`); each step is a function
+here (``_settings``, ``_fingerprint``, ``_resumed``, ``_execute``, ``_assemble``,
+``_meta``).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 from . import checkpoint as ckpt
 from .errors import InputError
 from .executor import execute
-from .injection import InjectionDesign, add_noise, assemble, design_sweep
+from .injection import InjectionDesign, SweepDesign, add_noise, assemble, design_sweep
 from .plan import FrequencyPlan, explicit_plan, make_plan, seed_plan
 from .result import SweepResult
 from .rig import Rig, as_rig
@@ -104,35 +107,83 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
         the settings, the runs' steps and windows, and any failed frequencies.
     """
     rig: Rig = as_rig(scenario_or_runner, overrides)
+    fplan, design = _settings(rig, plan, amplitude=amplitude, settle_s=settle_s,
+                              mirror=mirror, multitone=multitone,
+                              adaptive_step=adaptive_step, max_tones=max_tones,
+                              points_per_cycle=points_per_cycle)
+    if not (np.isfinite(noise) and noise >= 0):
+        raise InputError(f"--noise must be >= 0, got {noise}")
+    sd = design_sweep(fplan, design, dt_s=rig.dt_s, dt_max_s=rig.dt_max_s)
+    fp = _fingerprint(rig, fplan, sd)
+    records = _resumed(checkpoint, fp) if resume else {}
+    failures = _execute(rig, sd, records, checkpoint, fp, fplan, resume=resume, quiet=quiet,
+                        workers=workers, executor=executor, scheduler=scheduler,
+                        in_process=in_process)
+    ok, mat, ill, failed = _assemble(sd, records, failures, noise=noise, seed=seed)
+    meta = _meta(rig, design, fplan, sd, ill, failed, noise=noise, seed=seed)
+    return SweepResult(fplan.freq_hz[ok], mat[ok], f1_hz=rig.f1_hz, meta=meta)
+
+
+def _settings(rig: Rig, plan, *, amplitude, settle_s, mirror, multitone, adaptive_step,
+              max_tones, points_per_cycle) -> tuple[FrequencyPlan, InjectionDesign]:
+    """The plan and the injection settings of a sweep on ``rig``."""
     fplan = resolve_plan(plan, rig.f1_hz)
     design = InjectionDesign(amplitude_pu=float(amplitude),
                              settle_s=float(rig.settle_s if settle_s is None else settle_s),
                              mirror=mirror, multitone=multitone, adaptive_step=adaptive_step,
                              max_tones=max_tones, points_per_cycle=points_per_cycle)
-    if not (np.isfinite(noise) and noise >= 0):
-        raise InputError(f"--noise must be >= 0, got {noise}")
-    sd = design_sweep(fplan, design, dt_s=rig.dt_s, dt_max_s=rig.dt_max_s)
+    return fplan, design
+
+
+def _fingerprint(rig: Rig, fplan: FrequencyPlan, sd: SweepDesign) -> str:
+    """Checkpoint fingerprint of the sweep: device, plan, voltage base and every run."""
     settings = {"device": rig.meta, "plan": fplan.to_meta(),
                 "plan_freqs": [str(f) for f in fplan.freqs], "v_base_v": rig.v_base_v,
                 "runs": [r.key() for r in sd.runs]}
-    fp = ckpt.fingerprint(settings)
+    return ckpt.fingerprint(settings)
 
-    records: dict[int, dict] = {}
-    if resume and checkpoint is not None and Path(checkpoint).exists():
-        records = {k: r for k, r in ckpt.load(checkpoint, fp).items()
-                   if r.get("status") == "ok"}
+
+def _resumed(checkpoint, fp: str) -> dict[int, dict]:
+    """The finished runs of ``checkpoint`` (none if there is no such file)."""
+    if checkpoint is None or not Path(checkpoint).exists():
+        return {}
+    return {k: r for k, r in ckpt.load(checkpoint, fp).items() if r.get("status") == "ok"}
+
+
+class _NoBar:
+    """Stands in for tqdm's bar when the sweep is quiet (and spares importing it)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+
+def _progress(total: int, initial: int, quiet: bool):
+    if quiet:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, desc="sweep", unit="run", file=sys.stderr)
+
+
+def _execute(rig: Rig, sd: SweepDesign, records: dict[int, dict], checkpoint, fp: str,
+             fplan: FrequencyPlan, *, resume: bool, quiet: bool, **run_kw) -> dict[int, dict]:
+    """Run what ``records`` lacks, adding each finished run to ``records`` (and to the
+    checkpoint); returns the failed runs' records by index. ``run_kw`` goes to
+    :func:`sweep.executor.execute`."""
     todo = [r for r in sd.runs if r.index not in records]
     writer = (ckpt.Checkpoint(checkpoint, fp, {"device": rig.meta, "plan": fplan.to_meta()},
                               resume=resume) if checkpoint is not None else None)
     failures: dict[int, dict] = {}
     try:
-        from tqdm import tqdm
-
-        with tqdm(total=len(sd.runs), initial=len(sd.runs) - len(todo), disable=quiet,
-                  desc="sweep", unit="run", file=sys.stderr) as bar:
+        with _progress(len(sd.runs), len(sd.runs) - len(todo), quiet) as bar:
             if todo:
-                for rec in execute(rig, todo, workers=workers, executor=executor,
-                                   scheduler=scheduler, in_process=in_process):
+                for rec in execute(rig, todo, **run_kw):
                     if writer is not None:
                         writer.append(rec)
                     if rec["status"] == "ok":
@@ -143,11 +194,17 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
     finally:
         if writer is not None:
             writer.close()
+    return failures
 
+
+def _assemble(sd: SweepDesign, records: dict[int, dict], failures: dict[int, dict], *,
+              noise: float, seed: int) -> tuple[np.ndarray, np.ndarray, list, list]:
+    """``(ok, matrix, ill-conditioned, failed frequencies)`` from the runs' records."""
     spectra = {k: _spectra_of(r, sd.runs[k]) for k, r in records.items()}
     if noise > 0:
         spectra = add_noise(spectra, float(noise), int(seed))
     ok, mat, ill = assemble(sd, spectra)
+    fplan = sd.plan
     failed = []
     for k in np.flatnonzero(~ok):
         _, ra, rb, _ = sd.sources[k]
@@ -155,15 +212,22 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
         failed.append({"freq_hz": str(fplan.freqs[k]), "runs": [ra, rb], "errors": errs})
     if failed:
         warnings.warn(f"{len(failed)} of {len(fplan)} frequencies failed (first: "
-                      f"{failed[0]['freq_hz']} Hz: {failed[0]['errors'][:1]})", stacklevel=2)
-    meta = {
+                      f"{failed[0]['freq_hz']} Hz: {failed[0]['errors'][:1]})", stacklevel=3)
+    return ok, mat, ill, failed
+
+
+def _meta(rig: Rig, design: InjectionDesign, fplan: FrequencyPlan, sd: SweepDesign,
+          ill: list, failed: list, *, noise: float, seed: int) -> dict:
+    """The sweep's ``meta``: settings, runs, noise, ill-conditioned and failed points."""
+    return {
         "source": "apsam sweep",
         **rig.meta,
         "amplitude_pu": design.amplitude_pu,
         "settle_s": design.settle_s,
         "plan": fplan.to_meta(),
-        "tricks": {"mirror": mirror, "multitone": multitone, "adaptive_step": adaptive_step,
-                   "max_tones": max_tones, "points_per_cycle": points_per_cycle},
+        "tricks": {"mirror": design.mirror, "multitone": design.multitone,
+                   "adaptive_step": design.adaptive_step, "max_tones": design.max_tones,
+                   "points_per_cycle": design.points_per_cycle},
         "runs": sd.to_meta(),
         "v_base_v": rig.v_base_v,
         "noise": {"rel": float(noise), "seed": int(seed),
@@ -171,4 +235,3 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
         "ill_conditioned": ill,
         "failed": failed,
     }
-    return SweepResult(fplan.freq_hz[ok], mat[ok], f1_hz=rig.f1_hz, meta=meta)
