@@ -6,8 +6,10 @@ Sections (``python benchmarks/bench_calibrate.py SECTION [...]``, one BLAS threa
                wall and CPU time of the whole command, numba cache load included)
     seed-fit   item 2: paper-sim's ten unknowns (not in the seed's tab_2) fitted to the seed's
                reference modes (Table_f_jiange); STARTS (default 24)
-    base-k     item 2: the same with a rotor-side gain base: Krp, Kri, Krd read as k times
-               ours (tab_2's numbers unchanged), for k in a grid
+    base-k [K] item 2: the same with a rotor-side gain base: Krp, Kri, Krd read as k times
+               ours (tab_2's numbers unchanged), for k in a grid; with K: that fit in full
+               and its held-out numbers
+    held-out   the held-out numbers of the literal paper-sim
     selftest   item 5: a hidden paper-sim (five unknowns moved by -20 .. +30 %), its scan
                (exact admittance + 0.1 % noise, and ``apsam sweep --noise 0.001``), the
                unknowns recovered from the scan alone
@@ -143,7 +145,12 @@ def seed_fit(starts=24):
     return res
 
 
-def base_k(ks=(0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5), starts=8):
+#: Rotor-side gain bases tried: 1/sqrt(2) (a voltage base in rms phase volts against our
+#: peak), sqrt(2/3) (line-line rms against peak phase), and a grid around them.
+BASE_KS = (0.5, 0.6, 1 / math.sqrt(2), 0.75, math.sqrt(2 / 3), 0.9, 1.0, 1.5)
+
+
+def base_k(ks=BASE_KS, starts=8):
     base = emt.load_scenario("paper-sim")
     p = base.params.rsc
     print("rotor-side gain base: Krp = k 0.15 / k 0.1, Kri = k 10, Krd = k (-0.34)")
@@ -154,6 +161,42 @@ def base_k(ks=(0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5), starts=8):
         d = [t.fitted - t.measured for t in res.targets]
         print(f"k {k:5.3g}: chi2 {res.cost:10.4g}; Krp 0.15: d {d[0].real:+.3f}"
               f"{d[0].imag:+.3f}j, Krp 0.1: d {d[1].real:+.3f}{d[1].imag:+.3f}j")
+
+
+def held_out(sc, k=1.0):
+    """Numbers a fit did not use (critical oscillatory mode, stationary frame): Krp 0.2, the
+    Krp stability boundary, Appendix A's K_rp,d = 0.15, K_rp,q = 0.1 (gains times k)."""
+    from scipy.optimize import brentq
+
+    w1 = 2 * math.pi * sc.params.machine.f_rated_hz
+
+    def pole(kd, kq=None):
+        kq = kd if kq is None else kq
+        md = emt.closed_loop_eigen(sc.with_overrides(
+            [f"rsc.kp_d={float(kd * k)!r}", f"rsc.kp_q={float(kq * k)!r}"])).critical_oscillatory()
+        return complex(md.eigenvalue.real, w1 + abs(md.eigenvalue.imag))
+
+    grid = np.linspace(0.1, 0.2, 21)
+    sig = np.array([pole(g).real for g in grid])
+    roots = [brentq(lambda g: pole(g).real, grid[i], grid[i + 1], xtol=1e-6)
+             for i in range(grid.size - 1) if sig[i] * sig[i + 1] < 0]
+    p2, pa = pole(0.2), pole(0.15, 0.1)
+    print(f"  held out: Krp 0.2 -> {p2.real:+.4f}{p2.imag:+.3f}j; sigma = 0 at Krp "
+          f"{', '.join(f'{r:.4f}' for r in roots) or 'none in 0.1 .. 0.2'} (seed: between 0.1 "
+          f"and 0.15); Krp_d 0.15, Krp_q 0.1 -> {pa.real:+.4f}{pa.imag:+.3f}j (seed mis_cri_z, "
+          "APSAM with off-diagonal: +0.013+344.4j)")
+
+
+def base_k_detail(k, starts=12):
+    base = emt.load_scenario("paper-sim")
+    p = base.params.rsc
+    extra = (f"rsc.ki={p.ki * k!r}", f"rsc.kd={p.kd * k!r}")
+    res = cal.calibrate(base, free_of(UNKNOWNS), seed_targets(extra, k), starts=starts,
+                        progress=False)
+    print(f"rotor-side gain base k = {k:g}:")
+    print_result(res)
+    held_out(base.with_overrides([*res.overrides(), *extra]), k)
+    return res
 
 
 # -- item 5 ----------------------------------------------------------------------------------
@@ -226,7 +269,12 @@ def main(argv):
     elif what == "seed-fit":
         seed_fit(int(argv[2]) if len(argv) > 2 else 24)
     elif what == "base-k":
-        base_k()
+        if len(argv) > 2:
+            base_k_detail(float(argv[2]))
+        else:
+            base_k()
+    elif what == "held-out":
+        held_out(emt.load_scenario("paper-sim"))
     elif what == "selftest":
         selftest(sweep="--no-sweep" not in argv)
     else:
