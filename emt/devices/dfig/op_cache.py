@@ -15,7 +15,9 @@ flags (the jitted right-hand side is compiled for the host). A failed solve is n
 
 Files live in ``__pycache__/operating_points`` beside this module (ignored by git), or in
 ``$EMT_OP_CACHE_DIR``; ``EMT_OP_CACHE=off`` disables the cache. An unwritable directory
-only means no caching. At most :data:`MAX_FILES` files are kept (oldest removed first).
+only means no caching. At most :data:`MAX_FILES` files are kept (least recently used removed
+first: a hit refreshes its file's time), so a parameter scan does not evict the scenarios
+every command uses.
 """
 
 from __future__ import annotations
@@ -35,8 +37,9 @@ import numpy as np
 _HERE = Path(__file__).resolve().parent
 #: Sources an operating point is computed from.
 SOURCES = ("equilibrium.py", "model.py", "packing.py", "params.py")
-#: Most cached operating points kept on disk.
-MAX_FILES = 256
+#: Most cached operating points kept on disk (about 3 kB each); past it the least recently
+#: used quarter is removed.
+MAX_FILES = 1024
 FORMAT = 1
 
 _ENV_KEY: str | None = None
@@ -123,14 +126,20 @@ def _decode(obj):
 
 def load(cls, params):
     """The cached operating point of ``params`` as a ``cls`` instance, or None."""
+    path = cache_dir() / f"{key(params)}.json"
     try:
-        data = json.loads((cache_dir() / f"{key(params)}.json").read_text())
+        data = json.loads(path.read_text())
         if data.get("format") != FORMAT:
             return None
         fields = data["fields"]
-        return cls(**{f.name: _decode(fields[f.name]) for f in dataclasses.fields(cls)})
+        op = cls(**{f.name: _decode(fields[f.name]) for f in dataclasses.fields(cls)})
     except (OSError, ValueError, KeyError, TypeError):
         return None
+    try:
+        os.utime(path)  # recently used: kept longest
+    except OSError:
+        pass
+    return op
 
 
 def store(params, op) -> None:
@@ -144,11 +153,25 @@ def store(params, op) -> None:
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(text)
         os.replace(tmp, path)  # atomic: a concurrent reader sees the old file or the new
-        files = sorted(folder.glob("*.json"), key=lambda p: p.stat().st_mtime)
-        for old in files[:-MAX_FILES]:
-            old.unlink(missing_ok=True)
+        _prune(folder)
     except (OSError, TypeError):  # read-only install or an unexpected field: no caching
         pass
+
+
+def _prune(folder: Path) -> None:
+    """Past :data:`MAX_FILES` files, remove the least recently used down to 3/4 of it."""
+    names = [n for n in os.listdir(folder) if n.endswith(".json")]
+    if len(names) <= MAX_FILES:
+        return
+    aged = []
+    for n in names:
+        try:
+            aged.append((os.stat(folder / n).st_mtime_ns, n))
+        except OSError:  # removed meanwhile by another process
+            pass
+    aged.sort()
+    for _, n in aged[:len(aged) - MAX_FILES * 3 // 4]:
+        (folder / n).unlink(missing_ok=True)
 
 
 def cached(cls, params, solve: Callable):
