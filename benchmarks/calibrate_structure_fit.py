@@ -46,8 +46,10 @@ OPTIONS = {"tau_d": (0.0, 1.5e-3, False), "tau_if": (0.0, 5e-4, False),
 TOL = (0.02, 0.5)
 
 
-def augmented(sc, parts, krp, opt):
-    """Closed-loop matrix with the options ``opt`` (dict of the OPTIONS names)."""
+def augmented(sc, parts, krp, opt, krp_q=None):
+    """Closed-loop matrix with the options ``opt`` (dict of the OPTIONS names); ``krp_q``
+    (default ``krp``) for different d and q gains."""
+    krp_q = krp if krp_q is None else krp_q
     a_rest, b_v, c_r, e_x = parts["a_rest"], parts["b_v"], parts["c_r"], parts["e_x"]
     n = a_rest.shape[0]
     ix = parts["ix"]
@@ -85,8 +87,8 @@ def augmented(sc, parts, krp, opt):
             s[axis, o] = np.sign(g[o, axis])
         r_map = i_b * s @ (-opt["kp_o"] * emb(y, "x") + emb(np.eye(2), "o"))
     k = parts["kappa"]
-    m = np.array([[-krp, k], [-k, -krp]])
-    v_cmd = m @ f_map + krp * r_map + emb(sel, "x")
+    m = np.array([[-krp, k], [-k, -krp_q]])
+    v_cmd = m @ f_map + np.diag([krp, krp_q]) @ r_map + emb(sel, "x")
     if "d" in blocks:
         ap, bp, cp, dp = cs.pade2(opt["tau_d"])
         v_app = np.kron(np.eye(2), dp) @ v_cmd + emb(np.kron(np.eye(2), cp), "d")
@@ -211,10 +213,40 @@ def fit(options, starts=6, seed=0, warm=None):
         print(f"  Krp {kr}: fitted {poles[kr].real:+.4f}{poles[kr].imag:+.4f}j  d sigma "
               f"{d.real:+.4f}  d omega {d.imag:+.3f}")
     print("  options: " + ", ".join(f"{k} = {opt[k]:.4g}" for k in options))
+    held_out(prob, best.x)
     for kr, other in prob.others(best.x).items():
         print(f"  Krp {kr}: rightmost other eigenvalue (dq) {other.real:+.4f}{other.imag:+.3f}j")
     print("  unknowns: " + ", ".join(f"{k} = {v:.4g}" for k, v in vals.items()))
     return best
+
+
+def held_out(prob, u):
+    """Numbers the fit did not use: Krp 0.2, the Krp stability boundary, Appendix A."""
+    from scipy.optimize import brentq
+
+    vals, opt = prob.values(u)
+    p = prob.base.params.rsc
+    ov = [f"{k}={v!r}" for k, v in vals.items()]
+    ov += [f"rsc.ki={p.ki * opt['k']!r}", f"rsc.kd={p.kd * opt['k']!r}"]
+    sc = prob.base.with_overrides(ov)
+    parts = cs.split(sc)
+    t = SEED[0.15]
+
+    def pole(kd, kq=None):
+        kq = kd if kq is None else kq
+        return cs.critical(augmented(sc, parts, kd * opt["k"], opt, kq * opt["k"]),
+                           parts["f1"], t)
+
+    p2 = pole(0.2)
+    print(f"  held out: Krp 0.2 -> {p2.real:+.4f}{p2.imag:+.3f}j (seed: stable)")
+    try:
+        kb = brentq(lambda kr: pole(kr).real, 0.1, 0.15, xtol=1e-5)
+        print(f"  held out: Krp boundary {kb:.4f} (seed rows, linear in sigma: 0.1305)")
+    except ValueError:
+        print("  held out: no Krp boundary in (0.1, 0.15)")
+    pa = pole(0.15, 0.1)
+    print(f"  held out: Krp_d 0.15, Krp_q 0.1 -> {pa.real:+.4f}{pa.imag:+.3f}j (seed mis_cri_z "
+          "APSAM: +0.013+344.4j with the off-diagonal admittance)")
 
 
 def main(argv):
