@@ -16,9 +16,11 @@ much less so):
   for the big plans), and ``wall / limit`` with ``limit = simulated s / (plain kernel speed
   x workers)`` (runs whose adaptive step exceeds 20 us can beat it);
 * ``apsam sweep --scenario S --plan seed --quiet --out y.csv`` as a command (start-up
-  included), median of ``--repeat``, wall and CPU of the process tree;
-* start-up: what a fresh process spends before the first run (imports, operating point,
-  kernel cache load, planner), by phase;
+  included; the scenario as it is unless ``--set`` is given), median of ``--repeat``, wall
+  and CPU of the process tree;
+* start-up: what a fresh process spends, by phase in the order of that command (imports,
+  scenario, operating point, the first jitted call, kernel cache load, planner), then the
+  sweep and the interpreter's exit, medians of ``--repeat`` processes;
 * resume: a 0.5 Hz sweep over +-300 Hz, uninterrupted vs resumed from a checkpoint
   holding the first half of its finished runs (what an interrupt leaves);
 * ``solve_ivp`` (RK45, no ``max_step``) on a subset of the plain sweep's runs at the
@@ -250,35 +252,70 @@ def bench_cli(scenario, overrides, repeat):
 
 _STARTUP = r"""
 import sys, time
-T, C = time.perf_counter(), time.process_time()
-out = []
+marks = [("python start-up (interpreter, site)", time.time(), time.process_time())]
 def mark(name):
-    global T, C
-    t, c = time.perf_counter(), time.process_time()
-    out.append((name, t - T, c - C)); T, C = t, c
+    marks.append((name, time.time(), time.process_time()))
 import numpy; mark("import numpy")
-import numba; mark("import numba")
-import scipy.optimize; mark("import scipy.optimize (emt.devices.dfig.equilibrium)")
-import apsam.app.cli, apsam.io; mark("import apsam.app.cli, apsam.io")
-import emt, emt.devices.dfig.simulation; mark("import emt (kernel: stale-cache check)")
-from sweep.rig import as_rig
-from sweep.core import run_sweep
+import apsam.app.cli as cli; parser = cli.build_parser()
+mark("import apsam.app.cli + build_parser")
+import sweep.core, sweep.rig; mark("import sweep (rig, core, injection, executor)")
+import emt; scenario = emt.load_scenario(sys.argv[1], overrides=tuple(sys.argv[2:]))
+mark("load scenario")
+import emt.devices.dfig.simulation; mark("import numba + DFIG kernels (stale-cache check)")
+had_op = "scipy.optimize" in sys.modules
+rig = sweep.rig.as_rig(scenario); mark("operating point (emt.devices.dfig.op_cache)")
+solved = "scipy.optimize" in sys.modules
+from emt.devices.dfig.ratings import scenario_warnings
+scenario_warnings(rig.device, op=rig.op)
+mark("ratings check: 1st jitted call (numba registries, scipy.linalg)")
+rig.warm_up(); mark("kernel cache load (warm-up)")
 from sweep.injection import InjectionDesign, design_sweep
 from sweep.plan import seed_plan
-mark("import sweep")
-rig = as_rig(sys.argv[1], tuple(sys.argv[2:])); mark("scenario + operating point")
-rig.warm_up(); mark("kernel cache load (warm-up)")
 design_sweep(seed_plan(rig.f1_hz), InjectionDesign(settle_s=rig.settle_s), dt_s=rig.dt_s,
              dt_max_s=rig.dt_max_s); mark("planner, first call (seed)")
-for name, w, c in out:
-    print(f"  {name:42s} wall {w:6.3f} s  CPU {c:6.3f} s")
+sweep.core.run_sweep(rig, "seed", workers=2)
+mark("the seed sweep (runs, assembly)")
+print("SOLVED" if solved and not had_op else "CACHED")
+for name, t, c in marks:
+    print(f"{name}\t{t!r}\t{c!r}")
 """
 
 
-def bench_startup(scenario, overrides):
-    """What a fresh process spends before the first run (imports, operating point, kernel
-    cache load, planner); forked workers inherit all of it."""
-    subprocess.run([sys.executable, "-c", _STARTUP, scenario, *overrides], check=True)
+def bench_startup(scenario, overrides, repeat):
+    """What a fresh process spends before the first run, by phase, in the order of
+    ``apsam sweep`` (imports, scenario, operating point, the first jitted call, kernel
+    cache load, planner), then the sweep and the interpreter's exit; medians of
+    ``repeat`` processes, wall and CPU s (the process's own; the workers' CPU is counted
+    in the exit line, when they are reaped). Forked workers inherit all of the start-up."""
+    rows: dict[str, list[tuple[float, float]]] = {}
+    ops = []
+    for _ in range(repeat):
+        r0 = os.times()
+        t_spawn = time.time()
+        out = subprocess.run([sys.executable, "-c", _STARTUP, scenario, *overrides],
+                             check=True, capture_output=True, text=True).stdout
+        t_exit = time.time()
+        r1 = os.times()
+        tree_cpu = (r1.children_user - r0.children_user + r1.children_system
+                    - r0.children_system)
+        lines = out.strip().splitlines()
+        ops.append(lines[0])
+        prev_t, prev_c = t_spawn, 0.0
+        for line in lines[1:]:
+            name, t, c = line.split("\t")
+            rows.setdefault(name, []).append((float(t) - prev_t, float(c) - prev_c))
+            prev_t, prev_c = float(t), float(c)
+        rows.setdefault("interpreter exit (CPU: + the workers')", []).append(
+            (t_exit - prev_t, tree_cpu - prev_c))
+    tot_w = tot_c = 0.0
+    print(f"  {'phase':62s} {'wall s':>7s} {'CPU s':>7s}")
+    for name, vals in rows.items():
+        w = statistics.median(v[0] for v in vals)
+        c = statistics.median(v[1] for v in vals)
+        tot_w, tot_c = tot_w + w, tot_c + c
+        print(f"  {name:62s} {w:7.3f} {c:7.3f}")
+    print(f"  {'sum of medians':62s} {tot_w:7.3f} {tot_c:7.3f}  (operating point: "
+          f"{', '.join(sorted(set(ops)))})")
 
 
 def bench_resume(rig, workers):
@@ -356,6 +393,8 @@ def main() -> int:
     ap.add_argument("--skip-resume", action="store_true")
     args = ap.parse_args()
     overrides = args.overrides if args.overrides is not None else ["rsc.kp=0.15"]
+    # the command of issue 18's acceptance: the scenario as it is, unless --set is given
+    cli_overrides = args.overrides or []
 
     from sweep import scenario_rig
 
@@ -388,14 +427,16 @@ def main() -> int:
           "the runs' tasks; planner = design_sweep, CPU)")
 
     if not args.skip_cli:
-        wall, cpu, walls = bench_cli(args.scenario, overrides, args.repeat)
-        print(f"\napsam sweep --scenario {args.scenario} --plan seed --quiet --out y.csv: "
+        wall, cpu, walls = bench_cli(args.scenario, cli_overrides, args.repeat)
+        sets = "".join(f" --set {o}" for o in cli_overrides)
+        print(f"\napsam sweep --scenario {args.scenario}{sets} --plan seed --quiet --out y.csv: "
               f"median wall {wall:.2f} s, CPU {cpu:.2f} s (all walls "
               f"{[round(w, 2) for w in walls]}); {_load()}; before: {BEFORE_CLI_SEED}")
 
     if not args.skip_cli:
-        print(f"\nstart-up of a fresh process before the first run; {_load()}:")
-        bench_startup(args.scenario, overrides)
+        print(f"\nstart-up of a fresh process, by phase (wall, median of {args.repeat}); "
+              f"{_load()}:")
+        bench_startup(args.scenario, cli_overrides, args.repeat)
 
     if not args.skip_resume:
         n, n_runs, full, part, same = bench_resume(rig, args.workers)
