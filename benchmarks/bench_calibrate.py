@@ -10,6 +10,7 @@ Sections (``python benchmarks/bench_calibrate.py SECTION [...]``, one BLAS threa
                ours (tab_2's numbers unchanged), for k in a grid; with K: that fit in full
                and its held-out numbers
     held-out   the held-out numbers of the literal paper-sim
+    appendix-a the seed's Appendix A row fitted beside the reference rows, per base k
     selftest   item 5: a hidden paper-sim (five unknowns moved by -20 .. +30 %), its scan
                (exact admittance + 0.1 % noise, and ``apsam sweep --noise 0.001``), the
                unknowns recovered from the scan alone
@@ -180,11 +181,29 @@ def held_out(sc, k=1.0):
     sig = np.array([pole(g).real for g in grid])
     roots = [brentq(lambda g: pole(g).real, grid[i], grid[i + 1], xtol=1e-6)
              for i in range(grid.size - 1) if sig[i] * sig[i + 1] < 0]
-    p2, pa = pole(0.2), pole(0.15, 0.1)
+    p2, pa, ps = pole(0.2), pole(0.15, 0.1), pole(0.1, 0.15)
     print(f"  held out: Krp 0.2 -> {p2.real:+.4f}{p2.imag:+.3f}j; sigma = 0 at Krp "
           f"{', '.join(f'{r:.4f}' for r in roots) or 'none in 0.1 .. 0.2'} (seed: between 0.1 "
           f"and 0.15); Krp_d 0.15, Krp_q 0.1 -> {pa.real:+.4f}{pa.imag:+.3f}j (seed mis_cri_z, "
-          "APSAM with off-diagonal: +0.013+344.4j)")
+          f"APSAM with off-diagonal: +0.013+344.4j); axes swapped (Krp_d 0.1, Krp_q 0.15, as "
+          f"a stator-flux orientation would read the seed) -> {ps.real:+.4f}{ps.imag:+.3f}j")
+
+
+def appendix_a(ks=(1.0, 0.75, 0.7, 0.8), starts=12):
+    """The seed's Appendix A row (K_rp,d = 0.15, K_rp,q = 0.1: +0.013+344.4j, an APSAM
+    estimate: declared 0.05 1/s, 1 rad/s) fitted beside the two reference rows: can any
+    rotor-side base k reach all three? (A discriminating check, not a calibration.)"""
+    base = emt.load_scenario("paper-sim")
+    p = base.params.rsc
+    for k in ks:
+        extra = (f"rsc.ki={p.ki * k!r}", f"rsc.kd={p.kd * k!r}")
+        third = cal.parse_mode_target(
+            ",".join([*extra, f"rsc.kp_d={0.15 * k!r}", f"rsc.kp_q={0.1 * k!r}"])
+            + ": 0.013+344.4j", tol_sigma=0.05, tol_omega=1.0, match="critical")
+        res = cal.calibrate(base, free_of(UNKNOWNS), [*seed_targets(extra, k), third],
+                            starts=starts, progress=False)
+        print(f"== k = {k:g}, three targets")
+        print_result(res)
 
 
 def base_k_detail(k, starts=12):
@@ -273,12 +292,15 @@ def main(argv):
             base_k_detail(float(argv[2]))
         else:
             base_k()
+    elif what == "appendix-a":
+        appendix_a()
     elif what == "held-out":
         held_out(emt.load_scenario("paper-sim"))
     elif what == "selftest":
         selftest(sweep="--no-sweep" not in argv)
     else:
-        raise SystemExit(f"unknown section {what!r}: timing, seed-fit, base-k, selftest")
+        raise SystemExit(f"unknown section {what!r}: timing, seed-fit, base-k, held-out, "
+                         "appendix-a, selftest")
 
 
 if __name__ == "__main__":
