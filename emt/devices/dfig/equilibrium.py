@@ -149,7 +149,8 @@ def scaled_rhs(fun, x, p, scales, w1):
 
 
 def operating_point(scenario) -> OperatingPoint:
-    """Solve the equilibrium of the grid-connected rig (see the module docstring).
+    """Solve the equilibrium of the grid-connected rig (see the module docstring), or return
+    the same numbers from the on-disk cache (:mod:`.op_cache`) when it was solved before.
 
     Parameters
     ----------
