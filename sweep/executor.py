@@ -76,7 +76,10 @@ def _describe(exc: BaseException) -> str:
 #: Wall time a forked pool adds before its first result, s: measured 0.1 s for 2 workers on
 #: the project's 2-core machine (4 runs of 0.1 simulated s: 0.003 s in-process, 0.10-0.11 s
 #: in a fresh pool of 2). A sweep runs in this process when its estimated CPU time ``W`` is
-#: below ``POOL_START_S * n / (n - 1)`` (then ``W`` < ``POOL_START_S + W / n``).
+#: below ``POOL_START_S * n / (n - 1)`` (then ``W`` < ``POOL_START_S + W / n``). The
+#: paper-sim seed plan (16 runs, estimated 0.39 CPU s, 0.31 s measured) sits at the
+#: crossover: ``apsam sweep`` in-process and in a pool of 2 measured 2.32 and 2.29 s wall
+#: (medians of 7, load average 4.5-5.9), the pool 0.08 CPU s dearer; it goes to the pool.
 POOL_START_S = 0.1
 
 _POOL: cf.ProcessPoolExecutor | None = None
