@@ -12,7 +12,7 @@ Imports neither :mod:`sweep` nor :mod:`apsam`. Public API (lazy: numba loads on 
     closed_loop_eigen(scenario) -> EigenResult   device_state_space(scenario) -> StateSpace
     terminal_admittance_dq(scenario, s_dq) -> ndarray (n, 2, 2), S
     grid_branch(scenario) -> SeriesBranch     device(kind) -> Device
-    ParameterStep, VoltageDip, parse_event (DFIG events)
+    ParameterStep, VoltageDip, parse_event(text, scenario=None) (events of a run)
     parse_freqs(spec) -> ndarray (Hz)     parse_freqs_exact(spec) -> list[Fraction]
 
 Layout: :mod:`emt.seam` (the device protocol and registry), :mod:`emt.network`,
@@ -27,8 +27,7 @@ from emt.lazy import lazy_exports
 #: ``apsam --help`` or ``apsam assess`` do not pay for numba and scipy.optimize.
 _EXPORTS = {
     "InputError": "errors",
-    "ParameterStep": "devices.dfig.events", "VoltageDip": "devices.dfig.events",
-    "parse_event": "devices.dfig.events",
+    "ParameterStep": "events", "VoltageDip": "events", "parse_event": "events",
     "EigenResult": "linearize", "Mode": "linearize",
     "closed_loop_eigen": "linearize", "device_state_space": "linearize",
     "terminal_admittance_dq": "linearize",

@@ -61,6 +61,9 @@ class RigInfo:
     step_cpu_s, tone_cpu_s : float
         Measured CPU time of one step with one tone and of each further tone, s (the
         executor's cost estimate).
+    i_base_a : float
+        Rated terminal current, space-vector peak, A (the base of per-unit current
+        amplitudes, e.g. of a validation's ringdown); 0 when the device declares none.
     """
 
     f1_hz: float
@@ -70,6 +73,7 @@ class RigInfo:
     settle_s: float
     step_cpu_s: float = 3e-7
     tone_cpu_s: float = 3e-9
+    i_base_a: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)

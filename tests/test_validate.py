@@ -197,7 +197,7 @@ def test_unstable_growth_window_ends_in_small_signal_range():
     res = val.run_validation(scenario, events=["rsc.kp=0.1@0.2"], t_end=6.0)
     t1 = res.ringdown.window[1]
     assert t1 < 6.0 - 0.1
-    i_base = val.rated_current_peak(scenario.params)
+    i_base = val.rated_current_peak(scenario)
     keep = (res.t >= t1 - val.AMPLITUDE_WIDTH_S) & (res.t <= t1)
     amp = 0.5 * max(np.ptp(res.i_dq.real[keep]), np.ptp(res.i_dq.imag[keep])) / i_base
     assert amp == pytest.approx(val.LIMIT_PU, rel=0.05)  # the first sample past the limit

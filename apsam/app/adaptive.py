@@ -161,13 +161,19 @@ def _merge(freqs: list[Fraction], mats: dict[Fraction, np.ndarray], f1_hz: float
 
 
 def default_grid(rig: Rig):
-    """The grid the device sees: the scenario's R, L, C (``emt.grid_impedance``) for an EMT
-    rig. Only the grid's impedance is read, never the device's linearisation."""
-    if rig.meta.get("device") == "emt":
+    """The grid the device sees: the scenario's network (``emt.grid_branch``, through the
+    seam) when the rig runs a scenario. Only the grid's impedance is read, never the device's
+    linearisation."""
+    import emt
 
-        return models.grid_impedance(rig.device)
-    raise InputError("adaptive sweep: give the grid (grid=SeriesRLC(...)) for a non-EMT "
-                     "device")
+    if isinstance(rig.device, emt.Scenario):
+        try:
+            return models.grid_impedance(rig.device)
+        except emt.InputError as exc:  # a device without a network (the toy)
+            raise InputError(f"adaptive sweep: give the grid (grid=SeriesRLC(...)): {exc}"
+                             ) from None
+    raise InputError("adaptive sweep: give the grid (grid=SeriesRLC(...)) for a rig that "
+                     "runs no scenario")
 
 
 def adaptive_sweep(scenario_or_runner, *, tol_sigma: float = DEFAULT_TOL_SIGMA,

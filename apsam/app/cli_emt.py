@@ -9,7 +9,7 @@
   :data:`MAX_STEPS` steps, is refused (exit 2). SIGINT/SIGTERM stop the run at the end of
   a part; the record then says ``interrupted`` and where (exit 130).
 * ``linearize`` and ``simulate`` list the operating point's ratings warnings
-  (:mod:`emt.devices.dfig.ratings`) under ``warnings``; ``--strict`` makes them errors (exit 2).
+  (:mod:`emt.checks`) under ``warnings``; ``--strict`` makes them errors (exit 2).
 * ``apsam linearize --scenario ... [--set ...] [--json]``: eigenvalues (dq frame), the
   critical pole (stationary frame), modes with participation factors, the scenario's notes.
 * ``apsam linearize ... --admittance --freqs SPEC --out FILE.csv [--force]``: the exact
@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from apsam.app.cli_common import add_scenario
-from emt.devices.dfig.ratings import add_strict_option
+from emt.checks import add_strict_option
 from emt.errors import InputError
 from emt.freqs import parse_freqs
 
@@ -86,7 +86,7 @@ def _scenario(args):
 
 
 def _parse_dip(text: str):
-    from emt.devices.dfig.events import VoltageDip
+    from emt.events import VoltageDip
 
     depth, sep, window = text.partition("@")
     t0, sep2, t1 = window.partition(":")
@@ -100,14 +100,19 @@ def _parse_dip(text: str):
 
 def run_simulate(args) -> int:
     """``apsam simulate``."""
-    from emt.devices.dfig.equilibrium import operating_point
-    from emt.devices.dfig.events import parse_event
-    from emt.devices.dfig.ratings import operating_report
-    from emt.devices.dfig.simulation import estimate_record
+    from emt.checks import operating_report
+    from emt.events import parse_event
     from emt.recording import MEMORY_BUDGET_BYTES
+    from emt.runs import estimate_record, operating_point
 
     scenario = _scenario(args)
-    events = [parse_event(e) for e in args.events] + [_parse_dip(d) for d in args.dips]
+    events = ([parse_event(e, scenario) for e in args.events]
+              + [_parse_dip(d) for d in args.dips])
+    if scenario.kind != "dfig":
+        from .simulate_device import run_in_memory
+
+        _print_result(run_in_memory(args, scenario, events), as_json=args.json)
+        return 0
     record = _parse_record(args.record)
     if args.memory_mb is not None and not args.memory_mb > 0:
         raise InputError(f"--memory-mb must be > 0, got {args.memory_mb}")
@@ -186,7 +191,7 @@ def _output_files(args, est, in_memory: bool):
 
 def _print_result(result: dict, *, as_json: bool) -> None:
     """``apsam simulate``'s result: one JSON object, or one ``key: value`` line each."""
-    from emt.devices.dfig.ratings import format_checks
+    from emt.checks import format_checks
 
     if as_json:
         print(json.dumps(result, allow_nan=True))
@@ -197,7 +202,7 @@ def _print_result(result: dict, *, as_json: bool) -> None:
             for w in value:
                 print(f"  - {w}")
         elif key == "ratings":
-            print(f"ratings: {format_checks(value)}")
+            print(f"ratings: {format_checks(value) or 'none declared'}")
         else:
             print(f"{key}: {value}")
 
@@ -339,7 +344,7 @@ def run_linearize(args) -> int:
     """``apsam linearize``."""
     from apsam.app.models import device_admittance, linearize_report
     from apsam.io import write_csv
-    from emt.devices.dfig.ratings import format_checks, operating_report
+    from emt.checks import format_checks, operating_report
 
     scenario = _scenario(args)
     op_checks, op_warnings = operating_report(scenario, strict=args.strict)

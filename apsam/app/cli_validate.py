@@ -110,7 +110,7 @@ def run(args) -> int:
 
     _check_plot_dir(args)  # before the (long) run
     scenario = emt.load_scenario(args.scenario, args.sets)
-    events = [emt.parse_event(e) for e in args.events]
+    events = [emt.parse_event(e, scenario) for e in args.events]
     disturb = None if args.disturb is None else parse_disturb(args.disturb)
     result = run_validation(scenario, events=events, disturb=disturb, t_end=args.t_end,
                             with_sweep=args.with_sweep)

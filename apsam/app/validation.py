@@ -103,9 +103,9 @@ __all__ = [
 
 
 def parse_disturb(text: str):
-    """``"MAG@T1:T2"`` -> a DFIG ``VoltageDip`` (source voltage times ``1 - MAG``
-    from ``T1`` to ``T2`` s). InputError if malformed."""
-    from emt.devices.dfig.events import VoltageDip
+    """``"MAG@T1:T2"`` -> a ``VoltageDip`` (source voltage times ``1 - MAG`` from ``T1``
+    to ``T2`` s). InputError if malformed."""
+    from emt.events import VoltageDip
 
     mag, sep, window = str(text).partition("@")
     t1, sep2, t2 = window.partition(":")
@@ -120,12 +120,17 @@ def parse_disturb(text: str):
     return VoltageDip(*values)
 
 
-def rated_current_peak(params) -> float:
-    """Peak phase current at rated power and voltage (A): the machine's current base,
-    :func:`emt.devices.dfig.packing.bases`."""
-    from emt.devices.dfig.packing import bases
+def rated_current_peak(scenario, op=None) -> float:
+    """Peak phase current at rated power and voltage (A): the device's current base
+    (:attr:`emt.seam.RigInfo.i_base_a`; the DFIG's machine base), or the operating point's
+    terminal current when the device declares none."""
+    import emt
 
-    return bases(params).i_peak
+    base = emt.rig_info(scenario).i_base_a
+    if base > 0:
+        return base
+    op = emt.operating_point(scenario) if op is None else op
+    return abs(op.i_terminal)
 
 
 def _events_end(events) -> float:
@@ -216,8 +221,8 @@ def run_validation(scenario, *, events: Sequence = (), disturb=None,
     scenario : emt.Scenario
         The system before the events (``--set`` overrides applied).
     events : sequence
-        :class:`emt.devices.dfig.events.ParameterStep` objects or ``"group.field=value@t"`` strings.
-    disturb : emt.devices.dfig.events.VoltageDip, optional
+        :class:`emt.ParameterStep` objects or ``"group.field=value@t"`` strings.
+    disturb : emt.VoltageDip, optional
         Voltage disturbance window; the fit starts after it ends.
     t_end : float, optional
         End of the run, s (default: 2.5 s after the last forced input, at least 3 s).
@@ -236,17 +241,19 @@ def run_validation(scenario, *, events: Sequence = (), disturb=None,
     steps, dips, kind, final = _events_of(scenario, events, disturb)
     t_quiet = _events_end(steps + dips)
     t_end = _check_t_end(t_end, t_quiet)
-    f1 = scenario.params.machine.f_rated_hz
-    op = emt.operating_point(scenario.params)
+    f1 = emt.rig_info(scenario).f1_hz
+    op = emt.operating_point(scenario)
     res, amp, evs, kind, t_quiet = _run_excited(scenario, t_end, steps + dips, kind,
                                                 kick=not dips, op=op)
     t_max = res.t_stop if res.diverged else None
     window = choose_window(res.t, amp, t_quiet + SETTLE_S, floor=FLOOR_PU, limit=LIMIT_PU,
                            t_max=t_max)
-    signals = np.column_stack([res.channels[c] for c in CHANNELS])
-    ring = fit_ringdown(res.t, signals, window, f1)
+    # the device's own channels of the fit (a VSC with a constant DC voltage has no v_dc)
+    chans = [c for c in CHANNELS if c in res.channels]
+    signals = np.column_stack([res.channels[c] for c in chans])
+    ring = fit_ringdown(res.t, signals, window, f1, chans)
     try:
-        prony = fit_ringdown(res.t, signals, window, f1, method="prony")
+        prony = fit_ringdown(res.t, signals, window, f1, chans, method="prony")
     except InputError:  # no oscillatory mode with enough energy: Prony is only a comparison
         prony = None
     branch = ring.pole.branch
@@ -269,7 +276,7 @@ def _events_of(scenario, events, disturb):
     steps (which validates their values)."""
     import emt
 
-    steps = tuple(emt.parse_event(e) if isinstance(e, str) else e for e in events)
+    steps = tuple(emt.parse_event(e, scenario) if isinstance(e, str) else e for e in events)
     for e in steps:
         if not isinstance(e, emt.ParameterStep):
             raise InputError(f"event {e!r} is not a parameter step (use --disturb for dips)")
@@ -303,7 +310,7 @@ def _run_excited(scenario, t_end: float, evs: tuple, kind: str, *, kick: bool, o
     ``(run, amplitude (pu), events, kind, t_quiet)``."""
     import emt
 
-    i_base = rated_current_peak(scenario.params)
+    i_base = rated_current_peak(scenario, op)
     t_quiet = _events_end(evs)
     res = _simulate(scenario, t_end, evs, op)
     amp = _amplitude_pu(res, i_base, t_quiet + SETTLE_S)

@@ -45,9 +45,10 @@ class DfigDevice:
         from .packing import bases
 
         dt = float(params.solver.dt_s)
-        return RigInfo(f1_hz=float(params.machine.f_rated_hz), v_base_v=bases(params).v_peak,
+        b = bases(params)
+        return RigInfo(f1_hz=float(params.machine.f_rated_hz), v_base_v=b.v_peak,
                        dt_s=dt, dt_max_s=max(dt, DT_MAX_S), settle_s=SETTLE_S,
-                       step_cpu_s=STEP_CPU_S, tone_cpu_s=TONE_CPU_S)
+                       step_cpu_s=STEP_CPU_S, tone_cpu_s=TONE_CPU_S, i_base_a=b.i_peak)
 
     def operating_point(self, params: Params):
         from .equilibrium import operating_point

@@ -156,9 +156,11 @@ class Vsc2l:
 
     def rig_info(self, params: Params) -> RigInfo:
         dt = float(params.solver.dt_s)
-        return RigInfo(f1_hz=params.base.f_hz, v_base_v=bases(params).v_pcc_peak, dt_s=dt,
+        b = bases(params)
+        return RigInfo(f1_hz=params.base.f_hz, v_base_v=b.v_pcc_peak, dt_s=dt,
                        dt_max_s=self.dt_max(params), settle_s=SETTLE_S,
-                       step_cpu_s=STEP_CPU_S, tone_cpu_s=TONE_CPU_S)
+                       step_cpu_s=STEP_CPU_S, tone_cpu_s=TONE_CPU_S,
+                       i_base_a=b.i_peak / b.ratio)
 
     @staticmethod
     def dt_max(params: Params) -> float:
