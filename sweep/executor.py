@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import atexit
 import concurrent.futures as cf
-import gc
 import multiprocessing
 import os
 import time
@@ -120,22 +119,6 @@ def _close_pool() -> None:
 
 
 atexit.register(_close_pool)
-
-_FREEZE_AT_EXIT = False
-
-
-def _skip_final_collections() -> None:
-    """At the exit of a process that ran a sweep, move every object to the collector's
-    permanent generation (:func:`gc.freeze`), so the interpreter's final collections do
-    not traverse the ~10^5 objects numba and scipy leave: measured 0.3-0.8 s of wall
-    (0.2 s of CPU) saved per ``apsam sweep`` on the project's 2-core machine. Only cyclic
-    garbage left at exit is then not collected; memory goes back to the system as usual
-    and objects still dropped by reference count are finalized as before."""
-    global _FREEZE_AT_EXIT
-    if not _FREEZE_AT_EXIT:
-        _FREEZE_AT_EXIT = True
-        atexit.register(gc.freeze)  # runs before _close_pool (last in, first out)
-
 
 def estimate_cpu_s(rig: Rig, specs: list[RunSpec]) -> float:
     """Estimated CPU time of ``specs``, s, from the rig's measured cost of a step
@@ -285,7 +268,6 @@ def execute(rig: Rig, specs: Iterable[RunSpec], *, workers: int | None = None,
     """
     specs = list(specs)
     info = {} if info is None else info
-    _skip_final_collections()
     if executor not in EXECUTORS:
         raise InputError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if executor == "dask":

@@ -15,6 +15,7 @@ job, whatever the verdict of an assessment.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import re
 import sys
@@ -98,5 +99,18 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The console script ``apsam``: :func:`main`, then exit.
+
+    Before exiting, every object moves to the collector's permanent generation
+    (:func:`gc.freeze`), so the interpreter's final collections do not traverse the ~1e5
+    objects numba and scipy leave: measured 0.3-0.8 s of wall (0.2 s of CPU) per ``apsam
+    sweep`` on the project's 2-core machine. Only in the process's own exit, not in
+    :func:`main` (which tests and scripts call many times in one process)."""
+    code = main()
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from apsam.app.cli_common import add_scenario
+from apsam.app.waveform_files import PLOTTED, save_plot, write_waveforms
 from emt.checks import add_strict_option
 from emt.errors import InputError
 from emt.freqs import parse_freqs
@@ -287,7 +288,7 @@ def _run_and_record(args, scenario, op, events, record, est, meta, files, parts_
             res = SimResult(t=t, channels=chans, diverged=summary.diverged_state is not None,
                             diverged_state=summary.diverged_state, t_stop=summary.t_stop,
                             dc_energy_error=summary.dc_energy_error, meta=info)
-            written = _write_waveforms(res, files)
+            written = write_waveforms(res, files)
         elif parts_dir is not None:
             written = {"record": parts_dir}
             png = _plot_parts(parts_dir, files["png"], info)
@@ -296,43 +297,18 @@ def _run_and_record(args, scenario, op, events, record, est, meta, files, parts_
     return summary, written
 
 
-def _write_waveforms(res, files):
-    names = ["t", *res.channels.keys()]
-    meta = json.dumps(dict(res.meta))
-    np.savez(files["npz"], t=res.t, meta=np.array(meta),
-             **{k: np.asarray(v) for k, v in res.channels.items()})
-    data = np.column_stack([res.t, *res.channels.values()])
-    header = f"meta = {meta}\n" + ",".join(names)
-    np.savetxt(files["csv"], data, delimiter=",", header=header, comments="# ", fmt="%.10g")
-    written = {"npz": files["npz"], "csv": files["csv"]}
-    if all(k in res.channels for k in _PLOTTED):
-        _save_plot(res, files["png"])
-        written["png"] = files["png"]
-    return written
-
-
-#: Channels of :func:`apsam.plots_emt.plot_waveforms`; no plot when --record leaves one out.
-_PLOTTED = ("i_a", "p_w", "q_var", "v_dc", "f_pll_hz")
-
-
-def _save_plot(res, path):
-    from apsam.plots_emt import plot_waveforms
-
-    plot_waveforms(res).savefig(path, dpi=110)
-
-
 def _plot_parts(parts_dir, path, meta):
     """The plot of a parts record: min/max envelopes read part by part (bounded memory)."""
     from emt.devices.dfig.simulation import SimResult
     from emt.recording import envelope, read_meta
 
-    if not all(k in read_meta(parts_dir)["channels"] for k in _PLOTTED):
+    if not all(k in read_meta(parts_dir)["channels"] for k in PLOTTED):
         return None
-    t, chans = envelope(parts_dir, list(_PLOTTED), n_bins=2000)
+    t, chans = envelope(parts_dir, list(PLOTTED), n_bins=2000)
     res = SimResult(t=t, channels=chans, diverged=False, diverged_state=None,
                     t_stop=float(t[-1]) if t.size else 0.0, dc_energy_error=0.0,
                     meta={**meta, "scenario": f"{meta.get('scenario', '')} (min/max envelope)"})
-    _save_plot(res, path)
+    save_plot(res, path)
     return path
 
 

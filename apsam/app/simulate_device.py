@@ -39,7 +39,7 @@ def run_in_memory(args, scenario, events) -> dict:
     import emt
     from emt.checks import operating_report
 
-    from .cli_emt import _write_waveforms
+    from .waveform_files import write_waveforms
 
     if args.record or args.memory_mb is not None:
         raise InputError(f"--record and --memory-mb are for the DFIG's streamed runs; device "
@@ -60,7 +60,7 @@ def run_in_memory(args, scenario, events) -> dict:
     written = {}
     if files:
         files["npz"].parent.mkdir(parents=True, exist_ok=True)
-        written = _write_waveforms(res, files)
+        written = write_waveforms(res, files)
     return {"scenario": scenario.name, "overrides": list(scenario.overrides),
             "device": scenario.kind, "events": [str(e) for e in args.events + args.dips],
             "t_end": args.t_end, "status": "diverged" if res.diverged else "completed",
