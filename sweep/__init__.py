@@ -16,10 +16,12 @@ Public API::
     parse_freqs(spec) -> list[Fraction]
     Rig, as_rig(obj, overrides), scenario_rig(scenario, overrides)
 
-Modules: :mod:`sweep.plan` (frequency plans), :mod:`sweep.injection` (run design, FFT
-extraction, TF_obtain), :mod:`sweep.rig` (device under test), :mod:`sweep.executor`
-(in-process, process pool, Dask), :mod:`sweep.checkpoint` (JSON-lines checkpoint),
-:mod:`sweep.core` (:func:`run_sweep`), :mod:`sweep.result`, :mod:`sweep.errors`.
+Modules: :mod:`sweep.plan` (frequency plans), :mod:`sweep.specs` (the injection design's
+types), :mod:`sweep.tone_groups` (collision-free packing of tones into runs),
+:mod:`sweep.injection` (the run design), :mod:`sweep.extraction` (FFT bins, noise, eq.
+TF_obtain), :mod:`sweep.rig` (device under test), :mod:`sweep.executor` (in-process,
+process pool, Dask), :mod:`sweep.checkpoint` (JSON-lines checkpoint), :mod:`sweep.core`
+(:func:`run_sweep`), :mod:`sweep.result`, :mod:`sweep.errors`.
 """
 
 from emt.lazy import lazy_exports

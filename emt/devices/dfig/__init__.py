@@ -7,8 +7,10 @@ kernels are imported by the methods that need them.
 Modules: :mod:`.params` (parameter groups, seed tab_2/tab_3 defaults), :mod:`.model`
 (jitted right-hand side, packed-array layout), :mod:`.kernel` (RK4 loops),
 :mod:`.packing` (parameters -> packed arrays), :mod:`.equilibrium` (operating point),
-:mod:`.linear` (linearisation), :mod:`.simulation` (runs and their checks), :mod:`.events`,
-:mod:`.ratings` (converter limits), :mod:`.wind` (wind-speed operating points).
+:mod:`.op_cache` (solved points kept on disk), :mod:`.linear` (linearisation),
+:mod:`.simulation` (runs), :mod:`.run_checks` (energy balance, extremes), :mod:`.channels`
+(output channels), :mod:`.events` (the event table), :mod:`.ratings` (converter limits),
+:mod:`.wind` (wind-speed operating points).
 """
 
 from __future__ import annotations
