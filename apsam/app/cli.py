@@ -22,18 +22,20 @@ import sys
 
 from apsam.errors import InputError
 
-#: Modules providing subcommands, in the order ``apsam --help`` lists them.
-SUBCOMMAND_MODULES = (
-    "apsam.app.cli_assess",
-    "apsam.app.cli_emt",
-    "apsam.app.cli_sweep",
-    "apsam.app.cli_study",
-    "apsam.app.cli_validate",
-    "apsam.app.cli_reproduce",
-    "apsam.app.cli_convert",
-    "apsam.app.cli_margin",
-    "apsam.app.cli_calibrate",
-)
+#: Modules providing subcommands, in the order ``apsam --help`` lists them, with the
+#: subcommands each registers (tests/test_cli.py checks the two agree).
+SUBCOMMANDS = {
+    "apsam.app.cli_assess": ("assess",),
+    "apsam.app.cli_emt": ("simulate", "linearize"),
+    "apsam.app.cli_sweep": ("sweep",),
+    "apsam.app.cli_study": ("study",),
+    "apsam.app.cli_validate": ("validate",),
+    "apsam.app.cli_reproduce": ("reproduce",),
+    "apsam.app.cli_convert": ("convert",),
+    "apsam.app.cli_margin": ("margin",),
+    "apsam.app.cli_calibrate": ("calibrate",),
+}
+SUBCOMMAND_MODULES = tuple(SUBCOMMANDS)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -53,14 +55,17 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``apsam`` parser: every subcommand, or only ``command``'s module when it names one
+    (so ``apsam sweep ...`` does not import the other eight: ~0.09 CPU s of start-up)."""
+    modules = [m for m, names in SUBCOMMANDS.items() if command in names] or SUBCOMMAND_MODULES
     parser = _Parser(
         prog="apsam",
         description="Small-signal stability of grid-tied DFIGs as grey boxes: EMT model, "
         "virtual frequency sweep and the argument-principle stability assessment (APSAM).",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in SUBCOMMAND_MODULES:
+    for name in modules:
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
@@ -84,7 +89,8 @@ def _input_errors() -> tuple[type, ...]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
