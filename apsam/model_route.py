@@ -20,14 +20,22 @@ Order. The number of poles rises through :data:`ORDERS` until the fit residual i
 :data:`RESIDUAL_TARGET` times the scan's noise level (declared or estimated,
 :mod:`apsam.noise`): a model that fits the data to their noise and no further.
 
-Uncertainty of a zero: the distance to its partner in a companion fit of the same order
-started from other poles (mutual nearest zeros; where the data determine a zero, both fits
-agree on it; a model of higher order instead adds poles the data do not ask for, whose
-doublets displace zeros arbitrarily), combined with the first-order effect of the noise,
-``|dz| = std(D) / |D'(z)|`` with ``std(D)`` the noise of D at ``j Im z``
-(:func:`apsam.determinant.d_noise_std`), taken without the averaging over neighbouring samples
-that a fit provides (conservative); the noise level there is the larger of the scan's noise
-and the fit's residual.
+Uncertainty of a zero, per component the root-sum-square of two terms:
+
+* the model's: the larger distance to its partner (mutual nearest zeros) in a companion fit
+  of the same order started from other poles and in a fit two poles richer. Where the data
+  determine a zero, the three fits agree on it. The richer fit is there because the accepted
+  order stops at the noise, and an order too low can place a zero the data see poorly
+  (between samples, in the gap at f1) well off with a small noise term: an exact case with
+  its zero +0.1 1/s at 50.5 Hz (samples at 49 and 51 Hz), 0.3 % noise, came out -0.33 +-
+  0.1 at 2 poles and +0.15 at 4 (a resolved wrong count before this term);
+* the noise's: the larger of ``std(D) / |D'(z)|``, with ``std(D)`` the noise of D at
+  ``j Im z`` (:func:`apsam.determinant.d_noise_std`; as if a sample were taken at the zero,
+  without the averaging a fit provides), and the fit's least-squares covariance carried to the
+  zero (:mod:`apsam.fit_covariance`), which knows where the samples are: a zero past the
+  data's ends is seen only through the shape it gives the last samples (measured: 12 1/s off
+  with 0.07 1/s by the first term alone; the covariance gives ~8-11 1/s, the spread over
+  noise draws). The noise level is the larger of the scan's noise and the fit's residual.
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ import numpy as np
 import scipy.linalg
 
 from .determinant import d_noise_std
+from .fit_covariance import FitCovariance
 from .msd import A_MSD, A_MSD_INV, msd_to_dq
 from .vector_fit import StateSpace, VectorFit, fit_response, initial_poles
 
@@ -316,20 +325,27 @@ def _mutual_partner(zeros: np.ndarray, other: np.ndarray, i: int) -> complex | N
     return complex(other[j])
 
 
-def _zero_uncertainties(zeros, other, dev, z_at, level):
-    """(real, imag) one-sigma uncertainty per zero (module docstring); ``level`` is the
-    larger of the noise and the fit residual (the model's own error acts as noise)."""
-
+def _zero_uncertainties(zeros, others, dev, z_at, level, cov, f1_hz):
+    """(real, imag) one-sigma uncertainty per zero (module docstring). ``others`` are the
+    zeros of the companion and of the richer fit; ``level`` is the larger of the noise and
+    the fit residual (the model's own error acts as noise); ``cov`` the fit's
+    :class:`apsam.fit_covariance.FitCovariance`."""
     out = []
     for i, z in enumerate(zeros):
-        partner = _mutual_partner(zeros, other, i)
-        dz = 0j if partner is None else partner - z
+        dz = 0j
+        for other in others:
+            partner = _mutual_partner(zeros, other, i)
+            if partner is not None:
+                d = partner - z
+                dz = complex(max(abs(dz.real), abs(d.real)), max(abs(dz.imag), abs(d.imag)))
         s_axis = np.array([1j * z.imag])
         std = level * d_noise_std(z_at(s_axis), dev.transfer(s_axis), "admittance")[0]
         h = 1e-6 * max(abs(z), 1.0)
         dd = (_det_at(dev, z_at, z + h) - _det_at(dev, z_at, z - h)) / (2 * h)
         u_n = std / abs(dd) if dd != 0 and np.isfinite(dd) else np.inf
-        out.append((float(np.hypot(dz.real, u_n)), float(np.hypot(dz.imag, u_n))))
+        c_re, c_im = cov.zero_std(complex(z), f1_hz, dev.transfer, z_at, dd)
+        out.append((float(np.hypot(dz.real, max(u_n, c_re))),
+                    float(np.hypot(dz.imag, max(u_n, c_im)))))
     return out
 
 
@@ -395,9 +411,11 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
             return np.linalg.inv(grid_y.transfer(s))
     zeros = zeros[np.argsort(-zeros.real, kind="stable")]
     s_dq = 1j * TWO_PI * (f - f1_hz)
-    richer = fit_response(s_dq, msd_to_dq(np.asarray(y_msd, dtype=complex)), best.n_poles + 2)
+    h_dq = msd_to_dq(np.asarray(y_msd, dtype=complex))
+    richer = fit_response(s_dq, h_dq, best.n_poles + 2)
     higher = _finite_part(transmission_zeros(msd_model(richer, f1_hz) + grid_y), f1_hz, far)
-    unc = _zero_uncertainties(zeros, other, dev, z_at, max(noise_rel, best.rms_rel))
+    unc = _zero_uncertainties(zeros, [other, higher], dev, z_at, max(noise_rel, best.rms_rel),
+                              FitCovariance(s_dq, h_dq, best, noise_rel), float(f1_hz))
     lo, hi = float(f[0]), float(f[-1])
     items = tuple(ModelZero(complex(z), u, bool(lo <= z.imag / TWO_PI <= hi))
                   for z, u in zip(zeros, unc, strict=True))

@@ -11,7 +11,8 @@ Rules (each a warning in words when it bites):
    (:mod:`apsam.model_route`); a failed model or a disagreement leaves the verdict unresolved,
    naming both counts and the model's zeros that differ. A zero the model places within three
    of its uncertainties of the axis, where the local estimate places the same zero more surely,
-   counts on the local estimate's side (:func:`_model_count`).
+   counts on the local estimate's side (:func:`_model_count`; the model's nearest zero to
+   the estimate and to its mirror only).
 3. No zero near the axis within three uncertainties: not the critical pole, not a zero of the
    model that shapes the path between samples.
 4. A zero of the model at or beyond the data's ends that is not clearly stable leaves the
@@ -125,9 +126,14 @@ def _model_count(prep, model, cp_local):
     if model is None:
         return None, []
     count, settled = 0, []
-    for z in model.zeros:
-        if _same_zero(prep, cp_local, z) and abs(z.zero.real) <= ev.SIGNIFICANCE * \
-                z.uncertainty[0]:
+    # one local estimate stands for one zero and its MSD mirror: the model's nearest to each
+    # (a wide model uncertainty must not make every zero around it "the same zero")
+    nearest = set() if cp_local is None or not model.zeros else {
+        int(np.argmin([abs(z.zero - w) for z in model.zeros]))
+        for w in (cp_local.zero, cp_local.mirror(prep.f1))}
+    for k, z in enumerate(model.zeros):
+        if k in nearest and _same_zero(prep, cp_local, z) and abs(z.zero.real) <= \
+                ev.SIGNIFICANCE * z.uncertainty[0]:
             settled.append(z)
             count += int(cp_local.real > 0)
         else:

@@ -16,7 +16,9 @@ acceptance lines of the issue:
   true zero within 3 reported uncertainties (>= 95 % of resolved);
 * class strong: critical pole reported in 100 %, within 0.1 1/s and 0.5 rad/s on clean data.
 
-Run: ``python3 benchmarks/acceptance_apsam_synthetic.py [N]`` (N cases per class, default 20).
+Run: ``python3 benchmarks/acceptance_apsam_synthetic.py [N] [CLASS ...]`` (N cases per class,
+default 20; all classes by default). The noise is an independent draw per class, case and
+level (until 2026-12-15 one draw was shared by every case of the classes before ``strong``).
 """
 
 from __future__ import annotations
@@ -63,13 +65,13 @@ def pole_error(a, case):
     return min((abs(cp.real - z.real), abs(cp.imag - z.imag)) for z in cands)
 
 
-def run(n: int):
+def run(n: int, classes=sc.CLASSES):
     tally = defaultdict(Counter)
     worst = defaultdict(lambda: [0.0, 0.0])
     accept = defaultdict(list)
     t0 = time.perf_counter()
-    for name in sc.CLASSES:
-        for case in sc.cases(name, n):
+    for name in classes:
+        for i, case in enumerate(sc.cases(name, n)):
             grid = SeriesRLC(sc.R_OHM, sc.L_H, case.c_f)
             for kind in PLANS:
                 f = sc.plan(kind, case.c_f)
@@ -87,7 +89,8 @@ def run(n: int):
             f = sc.plan(1.0, case.c_f)
             y = sc.sy.admittance_msd(case.device, f, sc.F1_HZ)
             for rel in NOISES:
-                rng = np.random.default_rng([7, int(rel * 1e4), len(accept["noise"])])
+                # an independent draw per class, case and level
+                rng = np.random.default_rng([7, int(rel * 1e4), sc.CLASSES.index(name), i])
                 eps = (rng.standard_normal(y.shape) + 1j * rng.standard_normal(y.shape))
                 noisy = FrequencyResponse(f, y * (1 + rel * eps / np.sqrt(2)), sc.F1_HZ)
                 a = assess(noisy, grid)
@@ -104,9 +107,9 @@ def run(n: int):
     return tally, worst, accept, time.perf_counter() - t0
 
 
-def main(n: int = 20) -> int:
+def main(n: int = 20, classes=sc.CLASSES) -> int:
     warnings.simplefilter("ignore")
-    tally, worst, accept, wall = run(n)
+    tally, worst, accept, wall = run(n, classes)
     wrong = 0
     for key in sorted(tally, key=str):
         c = tally[key]
@@ -142,4 +145,5 @@ def main(n: int = 20) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(int(sys.argv[1]) if len(sys.argv) > 1 else 20))
+    raise SystemExit(main(int(sys.argv[1]) if len(sys.argv) > 1 else 20,
+                          tuple(sys.argv[2:]) or sc.CLASSES))
