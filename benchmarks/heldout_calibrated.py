@@ -159,10 +159,12 @@ def section_wind(tables, quick):
             z = eigen_zero(sc)
             r = {"eigen": pair(z), "eigen_verdict": "stable" if z.real < 0 else "unstable"}
             line += f" | {name}: eigen {fmt(z)} {r['eigen_verdict']}"
-            if not quick:
-                zz, stable = sweep_apsam(sc)
-                r.update(apsam=pair(zz), apsam_verdict="stable" if stable else "unstable")
-                line += f", APSAM {r['apsam_verdict']}"
+            for settle in () if quick else SETTLES if name != "paper-sim" else SETTLES[:1]:
+                tag = "default" if settle is None else f"{settle:g}s"
+                zz, stable = sweep_apsam(sc, settle)
+                verdict = "stable" if stable else "unstable"
+                r[f"apsam_{tag}"], r[f"apsam_verdict_{tag}"] = pair(zz), verdict
+                line += f", APSAM[{tag}] {verdict}"
             row[name] = r
         rows.append(row)
         print(line)
