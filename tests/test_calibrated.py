@@ -110,3 +110,60 @@ def test_calibrated_ringdown_matches_the_eigenvalue():
     assert abs(ring.real - eig.real) <= 0.01, (ring, eig)
     assert abs(ring.imag - eig.imag) <= 0.01, (ring, eig)
     assert abs(ring.real - SEED[0.1].real) <= TOL_SIGMA
+
+
+# -- outer P/Q loops (rsc.kp_pq, rsc.ki_pq): off by default, exact when on --------------------
+OUTER = ["rsc.kp=0.15", "rsc.kp_pq=0.3", "rsc.ki_pq=10.0", "rsc.t_pq_s=0.01"]
+
+
+def test_outer_loops_off_add_no_state_and_ignore_their_filter():
+    base = emt.load_scenario("paper-sim", ["rsc.kp=0.15"])
+    a = emt.closed_loop_eigen(base)
+    b = emt.closed_loop_eigen(base.with_overrides(["rsc.t_pq_s=0.003"]))
+    assert not any(s in a.states for s in ("p_s_filt", "q_s_filt", "x_p_outer", "x_q_outer"))
+    np.testing.assert_array_equal(np.asarray(a.eigenvalues), np.asarray(b.eigenvalues))
+    p_only = emt.closed_loop_eigen(base.with_overrides(["rsc.kp_pq=0.3"]))
+    assert "p_s_filt" in p_only.states and "x_p_outer" not in p_only.states
+
+
+def test_outer_loops_keep_the_operating_point():
+    off = emt.operating_point(emt.load_scenario("paper-sim", ["rsc.kp=0.15"]))
+    on = emt.operating_point(emt.load_scenario("paper-sim", OUTER))
+    # the loops hold the operating point's P and Q: the same equilibrium (Newton-polished
+    # twice, 1e-9 of each state's scale), integrators at zero, filters at P and Q
+    sc = emt.load_scenario("paper-sim", OUTER)
+    from emt.devices.dfig.packing import state_scales
+
+    scale = state_scales(sc.params)
+    np.testing.assert_allclose(on.x0[:m.X_PF] / scale[:m.X_PF], off.x0[:m.X_PF]
+                               / scale[:m.X_PF], atol=1e-9)
+    assert abs(on.x0[m.X_XP]) < 1e-6 * scale[m.X_XP] and abs(on.x0[m.X_XQ]) < 1e-6 * scale[m.X_XQ]
+    assert on.x0[m.X_PF] == pytest.approx(on.p_stator_w, rel=1e-9)
+    assert on.x0[m.X_QF] == pytest.approx(on.q_stator_var, abs=1e-9 * sc.params.machine.s_rated_va)
+
+
+def test_outer_loops_sweep_reproduces_the_exact_admittance():
+    from apsam.app import models
+    from sweep import run_sweep, scenario_rig
+    from sweep.plan import explicit_plan
+
+    rig = scenario_rig("paper-sim", OUTER)
+    resp = run_sweep(rig, explicit_plan("-95,8,44,56,140", 50), workers=1, multitone=False)
+    y = models.device_admittance(rig.device, resp.freq_hz).matrix
+    err = np.abs(resp.matrix - y).max(axis=(1, 2)) / np.linalg.norm(y, 2, axis=(1, 2))
+    # the same 1e-3 of ||Y|| as above, default settle (the loops' device modes are damped,
+    # -8 1/s and faster): single tones measure 5e-5 .. 8e-5 here; the loops move Y by 0.4 %
+    # .. 21 % of ||Y|| at these frequencies, so the check sees them (multitone runs of this
+    # plan leave 8e-4 at 44/56 Hz with or without the loops)
+    assert err.max() <= 1e-3, err
+
+
+def test_outer_loops_ringdown_matches_the_eigenvalue():
+    from apsam.app import validation as val
+
+    sc = emt.load_scenario("paper-sim", [*OUTER, "rsc.kp=0.1"])
+    res = val.run_validation(sc, disturb=emt.VoltageDip(1e-3, 0.5, 0.52))
+    ring, eig = res.ringdown.pole, res.eigen
+    # as the calibrated case: a linear run fitted by the matrix pencil
+    assert abs(ring.real - eig.real) <= 0.01, (ring, eig)
+    assert abs(ring.imag - eig.imag) <= 0.01, (ring, eig)

@@ -26,7 +26,7 @@ from emt.errors import InputError
 
 from . import model as m
 from . import op_cache
-from .packing import bases, network_rlc, pack, state_scales
+from .packing import bases, frozen_states, network_rlc, pack, state_scales
 from .params import Params
 
 #: Required scaled equilibrium residual (issue item 7).
@@ -129,6 +129,7 @@ def phasor_solution(params: Params):
     x[m.X_XPLL] = 0.0
     x[m.X_DELTA] = -np.angle(v_bus)
     x[m.X_WR] = pk[m.P_WR]
+    x[m.X_PF], x[m.X_QF] = s_out.real, s_out.imag   # outer loops' filters at P, Q
     return x, complex(i_r), abs(v_bus) + 0j
 
 
@@ -173,13 +174,20 @@ def _solve(params: Params) -> OperatingPoint:
     p = pack(params, ir_ref=ir_ref, v_src=v_bus, tm=shaft_torque(x_guess, pack(params)))
     scales = state_scales(params)
     w1 = p[m.P_W1]
+    # states frozen by construction (no outer loops) keep their guess and are not solved for
+    frozen = frozen_states(p)
+    idx = np.array([i for i in range(m.N_STATES) if i not in frozen])
+    z_all = x_guess / scales
 
     def f(z):
-        return scaled_rhs(m.rhs_grid, z * scales, p, scales, w1)[0]
+        zz = z_all.copy()
+        zz[idx] = z
+        return scaled_rhs(m.rhs_grid, zz * scales, p, scales, w1)[0][idx]
 
-    sol = optimize.root(f, x_guess / scales, method="hybr", options={"xtol": 1e-14})
-    z = sol.x if np.max(np.abs(f(sol.x))) < np.max(np.abs(f(x_guess / scales))) \
-        else x_guess / scales
+    sol = optimize.root(f, z_all[idx], method="hybr", options={"xtol": 1e-14})
+    z = z_all.copy()
+    if np.max(np.abs(f(sol.x))) < np.max(np.abs(f(z_all[idx]))):
+        z[idx] = sol.x
     x0 = z * scales
     p[m.P_TM] = shaft_torque(x0, p)  # exact balance at the polished point
     res_vec, aux = scaled_rhs(m.rhs_grid, x0, p, scales, w1)

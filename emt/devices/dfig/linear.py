@@ -1,7 +1,8 @@
 """Linearisation of the DFIG at its operating point: A, B, C, D by central differences.
 
 (a) Grid-connected closed loop: ``dx/dt = A x`` (dq frame). The capacitor states are
-    dropped when there is no capacitor, the rotor speed when it is fixed (each would add a
+    dropped when there is no capacitor, the rotor speed when it is fixed, the outer P/Q
+    loops' states when there are none (:func:`.packing.frozen_states`; each would add a
     spurious marginal eigenvalue).
 (b) DFIG alone: input the terminal voltage (dq of the ideal source = bus frame, V), output
     the current into the DFIG (stator + GSC, A): ``Y_dq(s) = C (sI - A)^-1 B + D``.
@@ -19,7 +20,7 @@ from emt.seam import StateSpace
 
 from . import model as m
 from .equilibrium import OperatingPoint, operating_point
-from .packing import state_scales
+from .packing import frozen_states, state_scales
 from .params import Params
 
 #: Relative step of the central differences (of each state's scale).
@@ -64,9 +65,10 @@ def grid_state_matrix(params: Params, op: OperatingPoint | None = None):
     op = operating_point(params) if op is None else op
     scales = state_scales(params)
     jx, _, _, _ = _fd_columns(m.rhs_grid, op.x0, op.p_grid, scales)
+    frozen = frozen_states(op.p_grid)
     keep = [i for i in range(m.N_STATES)
             if (op.p_grid[m.P_INV_CS] > 0 or i not in (m.X_VC_D, m.X_VC_Q))
-            and (op.p_grid[m.P_KMECH] > 0 or i != m.X_WR)]
+            and (op.p_grid[m.P_KMECH] > 0 or i != m.X_WR) and i not in frozen]
     return jx[np.ix_(keep, keep)], tuple(m.STATE_NAMES[i] for i in keep)
 
 
@@ -77,8 +79,9 @@ def device_state_space(params: Params, op: OperatingPoint | None = None) -> Stat
     vb = abs(op.v_terminal)
     jx, jxa, ju, jua = _fd_columns(m.rhs_device, op.x0, op.p_device, scales,
                                    inputs=((m.P_VSRC_D, vb), (m.P_VSRC_Q, vb)))
+    frozen = frozen_states(op.p_device)
     keep = [i for i in range(m.N_STATES) if i not in (m.X_VC_D, m.X_VC_Q)
-            and (op.p_device[m.P_KMECH] > 0 or i != m.X_WR)]
+            and (op.p_device[m.P_KMECH] > 0 or i != m.X_WR) and i not in frozen]
     # current into the DFIG = -(current from the terminal into the network)
     c = -jxa[[m.A_IG_D, m.A_IG_Q]][:, keep]
     d = -jua[[m.A_IG_D, m.A_IG_Q]]

@@ -15,6 +15,9 @@ Model (motor convention for the machine: currents *into* the machine and the GSC
   one-mass shaft ``2H dw_r/dt = T_e + T_m`` (pu) with constant turbine torque ``T_m``;
 * RSC (averaged, ideal): ``v_r = T(delta) [Krp (i_r,ref - i_r^p) + x_r - j Krd slip i_r^p]``;
   ``Krd = -X_sigma_r`` would cancel the rotor's cross-coupling ``j slip w1 sigma L_r i_r``;
+  ``i_r,ref`` is the operating point's, plus (optional, ``rsc.kp_pq``/``rsc.ki_pq`` > 0) outer
+  PI loops on the stator P and Q delivered, measured through a low-pass ``rsc.t_pq_s``:
+  ``i_r,ref,d += Kp e_P + x_P``, ``i_r,ref,q -= Kp e_Q + x_Q`` (:func:`rotor_refs`);
 * GSC (averaged, ideal) behind the filter ``L_c, R_c``:
   ``v_gc = T(delta) [v_ff - (Kcp (i_c,ref - i_c^p) + x_c) + j Kcd i_c^p]``, ``Kcd = -w1 L_c``
   would cancel the filter's cross-coupling; ``i_c,ref,d`` from the DC-voltage PI;
@@ -33,7 +36,7 @@ capacitor). In the device rig ``v_t`` is the ideal source.
 
 Packed arrays (plain float64, see the index constants below)
 -----------------------------------------------------------
-``p`` parameters (SI), ``x`` the 19 states, ``tones`` an ``(n, 3)`` table
+``p`` parameters (SI), ``x`` the 23 states, ``tones`` an ``(n, 3)`` table
 ``[f_hz, re, im]`` of space-vector tones (V) added to the rig's source voltage, ``aux`` the
 algebraic outputs.
 """
@@ -90,7 +93,13 @@ P_INV_CDC = 37      # 1 / C_dc, 1/F
 # the speed (the default: rotor speed fixed by the operating point)
 P_KMECH = 38        # w_b^2 / (2 H S_b), rad/s^2 per W/(rad/s)
 P_TM = 39           # mechanical (turbine) torque on the rotor, motor convention, W/(rad/s)
-N_PARAMS = 40
+# optional outer stator P and Q loops (rsc.kp_pq, rsc.ki_pq; all zero: fixed references)
+P_KPQP = 40         # outer-loop proportional gain, A/W (A/var)
+P_KPQI = 41         # outer-loop integral gain, A/(W s)
+P_PREF = 42         # stator active power reference (delivered), W
+P_QREF = 43         # stator reactive power reference (delivered), var
+P_INV_TPQ = 44      # 1 / T of the P, Q measurement low-pass, 1/s (0: no outer loop)
+N_PARAMS = 45
 
 # --- state vector --------------------------------------------------------------------------
 X_PSIS_D, X_PSIS_Q = 0, 1       # stator flux, Wb (V s)
@@ -105,13 +114,16 @@ X_XPLL = 14                     # PLL integrator, rad/s
 X_DELTA = 15                    # PLL angle relative to the rig's frame, rad
 X_VFF_D, X_VFF_Q = 16, 17       # filtered terminal voltage (PLL frame), V
 X_WR = 18                       # rotor electrical speed, rad/s (constant unless K_mech > 0)
-N_STATES = 19
+X_PF, X_QF = 19, 20             # filtered stator P and Q delivered (outer loops), W, var
+X_XP, X_XQ = 21, 22             # outer P and Q PI integrators, A
+N_STATES = 23
 
 STATE_NAMES = ("psi_s_d", "psi_s_q", "psi_r_d", "psi_r_q", "i_c_d", "i_c_q", "v_cs_d",
                "v_cs_q", "v_dc", "x_rsc_d", "x_rsc_q", "x_gsc_d", "x_gsc_q", "x_dc",
-               "x_pll", "delta_pll", "v_ff_d", "v_ff_q", "w_r")
+               "x_pll", "delta_pll", "v_ff_d", "v_ff_q", "w_r", "p_s_filt", "q_s_filt",
+               "x_p_outer", "x_q_outer")
 STATE_UNITS = ("Wb", "Wb", "Wb", "Wb", "A", "A", "V", "V", "V", "V", "V", "V", "V", "A",
-               "rad/s", "rad", "V", "V", "rad/s")
+               "rad/s", "rad", "V", "V", "rad/s", "W", "var", "A", "A")
 
 # --- algebraic outputs ----------------------------------------------------------------------
 A_VT_D, A_VT_Q = 0, 1           # terminal voltage, V
@@ -133,6 +145,18 @@ N_AUX = 22
 AUX_NAMES = ("v_t_d", "v_t_q", "i_s_d", "i_s_q", "i_r_d", "i_r_q", "i_g_d", "i_g_q",
              "v_r_d", "v_r_q", "v_gc_d", "v_gc_q", "p_rsc", "p_gsc", "w_pll", "cos_pll",
              "sin_pll", "i_r_d_pll", "i_r_q_pll", "i_c_d_pll", "i_c_q_pll", "i_c_d_ref")
+
+
+@njit(cache=True, inline="always")
+def rotor_refs(x, p):
+    """Rotor-current references in the PLL frame, A: the operating point's, plus the outer
+    P and Q PI loops on the filtered stator powers (``P_KPQ*`` = 0: exactly the fixed
+    ones). Delivered P rises with ``i_r,d`` and Q falls with ``i_r,q`` (terminal voltage on
+    the PLL's d axis), hence the signs."""
+    kp = p[P_KPQP]
+    ird_ref = p[P_IRD_REF] + (kp * (p[P_PREF] - x[X_PF]) + x[X_XP])
+    irq_ref = p[P_IRQ_REF] - (kp * (p[P_QREF] - x[X_QF]) + x[X_XQ])
+    return ird_ref, irq_ref
 
 
 @njit(cache=True, inline="always")
@@ -168,8 +192,9 @@ def _dfig_part(x, p, aux):
     icq_p = -s * icd + c * icq
     # RSC: PI + decoupling (-j Krd slip i_r^p), in the PLL frame
     krd = p[P_KRD]
-    vrd_p = p[P_KRP_D] * (p[P_IRD_REF] - ird_p) + x[X_XR_D] + krd * irq_p
-    vrq_p = p[P_KRP_Q] * (p[P_IRQ_REF] - irq_p) + x[X_XR_Q] - krd * ird_p
+    ird_ref, irq_ref = rotor_refs(x, p)
+    vrd_p = p[P_KRP_D] * (ird_ref - ird_p) + x[X_XR_D] + krd * irq_p
+    vrq_p = p[P_KRP_Q] * (irq_ref - irq_p) + x[X_XR_Q] - krd * ird_p
     vrd = c * vrd_p - s * vrq_p
     vrq = s * vrd_p + c * vrq_p
     # GSC: DC PI -> d current reference; current PI; decoupling j Kcd i_c^p; feed-forward
@@ -249,8 +274,9 @@ def _finish(x, p, vtd, vtq, fs_d, fs_q, fr_d, fr_q, fc_d, fc_q, dx, aux):
     irq_p = aux[A_IRQ_P]
     icd_p = aux[A_ICD_P]
     icq_p = aux[A_ICQ_P]
-    dx[X_XR_D] = p[P_KRI] * (p[P_IRD_REF] - ird_p)
-    dx[X_XR_Q] = p[P_KRI] * (p[P_IRQ_REF] - irq_p)
+    ird_ref, irq_ref = rotor_refs(x, p)
+    dx[X_XR_D] = p[P_KRI] * (ird_ref - ird_p)
+    dx[X_XR_Q] = p[P_KRI] * (irq_ref - irq_p)
     dx[X_XC_D] = p[P_KCI] * (aux[A_ICD_REF] - icd_p)
     dx[X_XC_Q] = p[P_KCI] * (p[P_ICQ_REF] - icq_p)
     dx[X_XV] = p[P_KVI] * (p[P_VDC_REF] - x[X_VDC])
@@ -267,6 +293,15 @@ def _finish(x, p, vtd, vtq, fs_d, fs_q, fr_d, fr_q, fc_d, fc_q, dx, aux):
     # electromagnetic torque (motor convention) 1.5 Im(conj(psi_s) i_s), W/(rad/s)
     te = 1.5 * (x[X_PSIS_D] * aux[A_IS_Q] - x[X_PSIS_Q] * aux[A_IS_D])
     dx[X_WR] = p[P_KMECH] * (te + p[P_TM])
+    # outer loops: stator P and Q delivered at the terminal, low-pass filtered (frozen when
+    # P_INV_TPQ = 0), and the PI integrators (frozen when P_KPQI = 0)
+    ps = -1.5 * (vtd * aux[A_IS_D] + vtq * aux[A_IS_Q])
+    qs = -1.5 * (vtq * aux[A_IS_D] - vtd * aux[A_IS_Q])
+    itpq = p[P_INV_TPQ]
+    dx[X_PF] = (ps - x[X_PF]) * itpq
+    dx[X_QF] = (qs - x[X_QF]) * itpq
+    dx[X_XP] = p[P_KPQI] * (p[P_PREF] - x[X_PF])
+    dx[X_XQ] = p[P_KPQI] * (p[P_QREF] - x[X_QF])
 
 
 @njit(cache=True, inline="always")

@@ -121,7 +121,26 @@ def pack(params: Params, *, ir_ref: complex = 0j, icq_ref: float = 0.0,
     # 2H dw_pu/dt = T_pu with T_pu = T w_b / S_b and w = w_pu w_b
     p[m.P_KMECH] = b.w_rad**2 / (2.0 * h * b.s_va) if h > 0 else 0.0
     p[m.P_TM] = tm
+    # outer P/Q loops (rsc.kp_pq, rsc.ki_pq in pu current per pu power); none when both are 0
+    p[m.P_KPQP] = rsc.kp_pq * b.i_peak / b.s_va
+    p[m.P_KPQI] = rsc.ki_pq * b.i_peak / b.s_va
+    p[m.P_PREF] = params.operating.p_pu * b.s_va
+    p[m.P_QREF] = params.operating.q_pu * b.s_va
+    outer = rsc.kp_pq > 0 or rsc.ki_pq > 0
+    p[m.P_INV_TPQ] = 1.0 / rsc.t_pq_s if outer else 0.0
     return p
+
+
+def frozen_states(p: np.ndarray) -> tuple[int, ...]:
+    """States whose derivative is identically zero by construction in the packed ``p``: the
+    outer loops' filters and integrators without outer loops (``P_INV_TPQ = 0``), their
+    integrators with ``P_KPQI = 0``. The equilibrium does not solve for them and the
+    linearisation drops them (each would add a spurious marginal eigenvalue)."""
+    if p[m.P_INV_TPQ] == 0:
+        return (m.X_PF, m.X_QF, m.X_XP, m.X_XQ)
+    if p[m.P_KPQI] == 0:
+        return (m.X_XP, m.X_XQ)
+    return ()
 
 
 def state_scales(params: Params) -> np.ndarray:
@@ -136,4 +155,6 @@ def state_scales(params: Params) -> np.ndarray:
     s[m.X_XPLL] = b.w_rad
     s[m.X_DELTA] = math.pi
     s[m.X_WR] = b.w_rad
+    s[[m.X_PF, m.X_QF]] = b.s_va
+    s[[m.X_XP, m.X_XQ]] = b.i_peak
     return s
