@@ -19,13 +19,34 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
+
+from .errors import InputError
 
 #: Steps between exact re-evaluations (cos, sin) of the rotating tone phasors. Each
 #: complex multiply adds ~1e-16 relative error to a phasor's magnitude and phase; 4096
 #: steps keep the drift below 1e-12 of the tone (far below the 1e-6 of ||Y|| the sweep is
 #: held to, see tests/test_sweep_kernel.py).
 RENORM_STEPS = 4096
+
+
+def tone_table(tones_hz, tone_phasors) -> np.ndarray:
+    """The kernels' ``(n, 3)`` table ``[f_hz, re_V, im_V]`` of a rig's tones (frequencies in
+    Hz, stationary frame, negative allowed; complex space-vector phasors in V at t = 0).
+
+    Raises
+    ------
+    InputError
+        If the two sequences differ in length or hold a non-finite value.
+    """
+    f = np.atleast_1d(np.asarray(tones_hz, dtype=float))
+    a = np.atleast_1d(np.asarray(tone_phasors, dtype=complex))
+    if f.shape != a.shape:
+        raise InputError(f"tones_hz has {f.size} values but tone_phasors has {a.size}")
+    if not (np.isfinite(f).all() and np.isfinite(a).all()):
+        raise InputError("tones must be finite")
+    return np.column_stack([f, a.real, a.imag]) if f.size else np.zeros((0, 3))
 
 
 @njit(cache=True)

@@ -28,6 +28,7 @@ from emt.errors import InputError
 from emt.recording import WORK_BYTES_PER_ROW, MemorySink, RecordEstimate, human_bytes
 from emt.scenario import Scenario
 from emt.seam import TerminalRun
+from emt.stepping import tone_table
 
 from . import kernel
 from . import model as m
@@ -407,13 +408,7 @@ def simulate_device(scenario: Scenario, t_end: float, *, dt: float,
     TerminalRun
         Stationary-frame ``v_ab`` and ``i_ab`` (current into the DFIG).
     """
-    f = np.atleast_1d(np.asarray(tones_hz, dtype=float))
-    a = np.atleast_1d(np.asarray(tone_phasors, dtype=complex))
-    if f.shape != a.shape:
-        raise InputError(f"tones_hz has {f.size} values but tone_phasors has {a.size}")
-    if not (np.isfinite(f).all() and np.isfinite(a).all()):
-        raise InputError("tones must be finite")
-    tones = np.column_stack([f, a.real, a.imag]) if f.size else m.empty_tones()
+    tones = tone_table(tones_hz, tone_phasors)
     op = operating_point(_params(scenario)) if op is None else op
     t, _x, aux, bad, t_stop = _run(kernel.run_device, op.x0, op.p_device, np.zeros((0, 3)),
                                   tones, float(dt), t_end, decimate, _bounds(scenario))

@@ -21,6 +21,7 @@ import numpy as np
 from emt.errors import InputError
 from emt.parameters import replace_field
 from emt.seam import RigInfo, StateSpace, TerminalRun
+from emt.stepping import tone_table
 
 from . import kernel
 from . import model as m
@@ -223,13 +224,7 @@ class Vsc2l:
         """The VSC alone against an ideal PCC source: the operating point's PCC voltage
         plus ``sum_k tone_phasors[k] exp(j 2 pi tones_hz[k] t)`` (space vectors, V, PCC
         side); samples with ``t >= t_record`` (s) of every ``decimate``-th step."""
-        f = np.atleast_1d(np.asarray(tones_hz, dtype=float))
-        a = np.atleast_1d(np.asarray(tone_phasors, dtype=complex))
-        if f.shape != a.shape:
-            raise InputError(f"tones_hz has {f.size} values but tone_phasors has {a.size}")
-        if not (np.isfinite(f).all() and np.isfinite(a).all()):
-            raise InputError("tones must be finite")
-        tones = np.column_stack([f, a.real, a.imag]) if f.size else m.empty_tones()
+        tones = tone_table(tones_hz, tone_phasors)
         op = operating_point(params) if op is None else op
         x0 = op.x0.copy()
         x0[[m.X_VC_D, m.X_VC_Q]] = 0.0
