@@ -71,6 +71,33 @@ def verdict(a: dict | None) -> str:
     return v
 
 
+def _short_verdict(a: dict | None) -> str:
+    return "-" if a is None else ("stable" if a["stable"] else "unstable")
+
+
+def _side_by_side(rows, seed_header: str) -> list[str]:
+    """Literal beside calibrated beside the seed: ``rows`` of ``(case, literal entry,
+    calibrated entry or None, seed pole [sigma, omega] or verdict text)``; nothing when no
+    calibrated entry exists (apsam.app.reproduce_calibrated)."""
+    if not any(cal for _, _, cal, _ in rows):
+        return []
+    body = []
+    for label, lit, cal, seed in rows:
+        cal = cal or {}
+        body.append([label, fpole(lit.get("eigen")), fpole((lit.get("ours") or {}).get("z_o")),
+                     _short_verdict(lit.get("assessment")), fpole(cal.get("eigen")),
+                     fpole((cal.get("ours") or {}).get("z_o")),
+                     _short_verdict(cal.get("assessment")),
+                     seed if isinstance(seed, str) else fpole(seed)])
+    head = ["case", "literal eigenvalue", "literal APSAM", "literal verdict",
+            "calibrated eigenvalue", "calibrated APSAM", "calibrated verdict", seed_header]
+    return ["**Literal beside calibrated.** `paper-sim-calibrated` is `paper-sim` with the "
+            "values the seed does not give and the rotor-side gain base fitted to the seed's "
+            "reference modes (Table_f_jiange, Krp 0.15 and 0.1) by `apsam calibrate`; its "
+            "sweeps settle 4 s (a slow DC-link device mode). Eigenvalue, APSAM on the sweep "
+            "and APSAM's verdict of each:", "", *table(head, body)]
+
+
 def _row(label, r):
     if r is None:
         return [label, "-", "-", "-", "-", "-"]
@@ -139,6 +166,14 @@ def _s1(res, figs) -> list[str]:
                    c["assessment"]["gnc_rhp_zeros"], fpole(c["seed_time_domain"]),
                    fpole((c["time_domain"] or {}).get("ringdown")), c["sweep_points"]]
                   for c in s["cases"]])
+    out += _side_by_side([(f"Krp {c['krp']}", c, c.get("calibrated"),
+                           c["seed"] and c["seed"]["z_o"]) for c in s["cases"]],
+                         "seed (tab_omega_damp_simulation)")
+    out += table(["Krp", "seed time domain", "literal ringdown", "calibrated ringdown"],
+                 [[c["krp"], fpole(c["seed_time_domain"]),
+                   fpole((c["time_domain"] or {}).get("ringdown")),
+                   fpole(((c.get("calibrated") or {}).get("time_domain") or {}).get("ringdown"))]
+                  for c in s["cases"] if c.get("calibrated")])
     agree = [c for c in s["cases"] if c["seed"] is not None
              and (c["seed"]["z_o"][0] < 0) == c["assessment"]["stable"]]
     c0 = s["cases"][0]
@@ -281,6 +316,12 @@ def _s6(res, figs) -> list[str]:
     out += table(["case", "f (Hz)", "Re D", "a", "b", "z_o"], rows)
     out += table(["situation", "our verdict"],
                  [[c["situation"], verdict(c["assessment"])] for c in s["cases"]])
+    cal = s.get("calibrated") or {"cases": [None] * len(s["cases"])}
+    out += _side_by_side([(c["situation"], {**c, "eigen": s["eigen"]},
+                           k and {**k, "eigen": cal.get("eigen")},
+                           c["seed"] and c["seed"]["z_o"])
+                          for c, k in zip(s["cases"], cal["cases"], strict=True)],
+                         "seed (mis_cri_z)")
     ours = {c["situation"].split()[0]: c for c in s["cases"]}
     flip = ours["with"]["assessment"]["stable"] != ours["without"]["assessment"]["stable"]
     zw, zo = (ours[k]["ours"] and ours[k]["ours"]["z_o"] for k in ("with", "without"))
@@ -355,6 +396,9 @@ def _s8(res, figs) -> list[str]:
                      fpole(c["eigen"]), c["seed_verdict"] or "-"])
     out += table(["wind (m/s)", "speed (pu)", "stator P (pu)", "Cp", "our verdict",
                   "our critical pole", "eigenvalue", "seed verdict (Fig. dif_Vw1)"], rows)
+    out += _side_by_side([(f"{fnum(c['wind_m_s'])} m/s", c, c.get("calibrated"),
+                           c["seed_verdict"] or "-") for c in s["cases"]],
+                         "seed verdict")
     out += ["The seed gives no turbine data and no numbers for this figure, only verdicts; "
             "ours follow from the assumed turbine (emt/devices/dfig/wind.py docstring) and our "
             "model. "

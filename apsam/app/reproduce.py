@@ -113,7 +113,9 @@ def _scenario_notes() -> dict:
     import emt
 
     notes = {}
-    for name in ("paper-sim", "paper-hil"):
+    for name in ("paper-sim", "paper-hil", "paper-sim-calibrated"):
+        if name not in emt.list_scenarios():
+            continue
         sc = emt.load_scenario(name)
         notes[name] = dict(getattr(sc, "notes", {}) or {})
     return notes

@@ -63,6 +63,8 @@ class Section(enum.Enum):
     WIND = "wind"
     APPENDIX_A = "appendix-a"
     FORM = "form"
+    #: a case on the calibrated scenario (the variant is the case's name, e.g. sim-krp0.15)
+    CALIBRATED = "calibrated"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -151,7 +153,9 @@ class Runner:
 
         return emt.load_scenario(name, overrides=tuple(overrides))
 
-    def sweep(self, key: CaseKey, scenario, plan) -> FrequencyResponse:
+    def sweep(self, key: CaseKey, scenario, plan, settle_s: float | None = None
+              ) -> FrequencyResponse:
+        """The sweep of case ``key`` (run once; ``settle_s`` None: the device's)."""
         if key not in self.sweeps:
             self.step(f"sweep {key.name}")
             t = time.perf_counter()
@@ -159,7 +163,7 @@ class Runner:
                 warnings.simplefilter("ignore", RuntimeWarning)
                 y = models.run_sweep(scenario, plan, workers=self.config.workers,
                                      executor=self.config.executor,
-                                     scheduler=self.config.scheduler)
+                                     scheduler=self.config.scheduler, settle_s=settle_s)
             self.sweep_s[key] = time.perf_counter() - t
             self.sweeps[key] = y
         return self.sweeps[key]

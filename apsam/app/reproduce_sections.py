@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 
 from apsam.app import models
+from apsam.app import reproduce_calibrated as cal
 from apsam.app.branches import branch_of, on_branch
 from apsam.app.reproduce_cases import (
     APPENDIX_A,
@@ -101,7 +102,8 @@ def section1(r: Runner, tables, art) -> dict:
             "seed": seed_row(seed),
             "seed_time_domain": seed_td.get(f"Krp_{krp}"),
             "time_domain": td,
-            "sweep_points": len(y), "sweep_failed": len(y_fine.meta.get("failed", []))})
+            "sweep_points": len(y), "sweep_failed": len(y_fine.meta.get("failed", [])),
+            "calibrated": cal.sim_case(r, krp, f1, branch)})
     return out
 
 
@@ -227,6 +229,7 @@ def section6(r: Runner, tables, art) -> dict:
             "assessment": assessment_summary(a),
             "ours": pole_row(a.critical_pole, f1, "f1+fd"),
             "seed": seed_row(seed)})
+    out["calibrated"] = cal.appendix_a(r, f1)
     return out
 
 
@@ -282,5 +285,7 @@ def section8(r: Runner, tables, art) -> dict:
             "assessment": assessment_summary(a),
             "ours": pole_row(cp, y.f1_hz, branch),
             "eigen": pair(on_branch(eig, y.f1_hz, branch)),
-            "seed_verdict": None if seed is None else seed["verdicts"].get(f"{v:g}")})
+            "seed_verdict": None if seed is None else seed["verdicts"].get(f"{v:g}"),
+            "calibrated": cal.wind_case(r, v, [f"rsc.kp={WIND_KRP}", *wop.overrides()],
+                                        y.f1_hz, branch)})
     return out
