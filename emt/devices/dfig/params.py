@@ -62,10 +62,10 @@ class RSC:
                           "normalised by an rms or line-line base instead of the peak phase "
                           "one gives 1/sqrt2 ~ 0.707 or sqrt(2/3) ~ 0.816)",
                           "assumption", "positive")
-    kp_pq: float = _f(0.0, "pu A / pu W", "proportional gain of the outer stator P and Q "
+    kp_pq: float = _f(0.0, "pu A / pu P", "proportional gain of the outer stator P and Q "
                       "loops giving the rotor-current references (0 with ki_pq = 0: no outer "
                       "loop, fixed references)", "assumption", "nonneg")
-    ki_pq: float = _f(0.0, "pu A / (pu W s)", "integral gain of the outer stator P and Q loops "
+    ki_pq: float = _f(0.0, "pu A / (pu P s)", "integral gain of the outer stator P and Q loops "
                       "(0 with kp_pq = 0: no outer loop)", "assumption", "nonneg")
     t_pq_s: float = _f(0.01, "s", "time constant of the low-pass on the measured stator P "
                        "and Q of the outer loops (unused without them)", "assumption")
