@@ -8,7 +8,10 @@ scaled residual ``max_i |f_i(x)| / (w1 scale_i) <= 1e-10``.
 The operating point fixes the terminal voltage magnitude (``operating.v_terminal_pu``) and
 the stator's active and reactive power at the terminal; the infinite bus's voltage follows
 (its angle is the frame's reference, 0). The rotor-current references are the solved rotor
-currents (fixed references, no outer power loop); the GSC runs at zero q-axis current.
+currents; optional outer P/Q loops (``rsc.kp_pq``, ``rsc.ki_pq``) hold the same point (their
+references are the operating P and Q, their integrators start at zero, their filters at P
+and Q), and without them their states are not solved for (:func:`.packing.frozen_states`).
+The GSC runs at zero q-axis current.
 
 A solved operating point is kept on disk (:mod:`.op_cache`, exact float64), so a command
 that needs an equilibrium solved before neither solves it again nor imports
