@@ -20,14 +20,15 @@ from emt.seam import RigInfo
 
 from .params import ALIASES, Params
 
-#: Settling time of an EMT run before the FFT window, s. Measured on paper-sim, Krp = 0.15,
-#: against the linearised admittance: 0.5 s leaves 1.6e-3 of ||Y|| near f1 (injection
-#: transient of the slow loops), 1.0 s below 1e-3, 1.5 s 7e-5 (then the 1 % amplitude's
-#: nonlinearity dominates). Multitone runs need the 1.5 s: their transients add up.
-SETTLE_S = 1.5
+# Settling time of a sweep's run before the FFT window: ``solver.settle_s`` of the scenario
+# (default 1.5 s). Measured on paper-sim, Krp = 0.15, against the linearised admittance:
+# 0.5 s leaves 1.6e-3 of ||Y|| near f1 (injection transient of the slow loops), 1.0 s below
+# 1e-3, 1.5 s 7e-5 (then the 1 % amplitude's nonlinearity dominates). Multitone runs need the
+# 1.5 s: their transients add up. A scenario with a slower device mode sets more
+# (paper-sim-calibrated: 4 s for its -2.35 1/s DC-link mode).
 #: Largest RK4 step of the kernels, s (their documented limit). On the paper scenarios the
 #: seed-plan error did not change between 20 and 50 us (it is set by the settling transient
-#: and the tones' nonlinearity, see SETTLE_S).
+#: and the tones' nonlinearity, see solver.settle_s).
 DT_MAX_S = 50e-6
 #: CPU s per step with one tone, and per further tone (rotating-phasor tones): 0.28 us and
 #: 3 ns, measured on the project's 2-core machine.
@@ -49,7 +50,7 @@ class DfigDevice:
         dt = float(params.solver.dt_s)
         b = bases(params)
         return RigInfo(f1_hz=float(params.machine.f_rated_hz), v_base_v=b.v_peak,
-                       dt_s=dt, dt_max_s=max(dt, DT_MAX_S), settle_s=SETTLE_S,
+                       dt_s=dt, dt_max_s=max(dt, DT_MAX_S), settle_s=float(params.solver.settle_s),
                        step_cpu_s=STEP_CPU_S, tone_cpu_s=TONE_CPU_S, i_base_a=b.i_peak)
 
     def operating_point(self, params: Params):

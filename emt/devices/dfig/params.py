@@ -167,6 +167,9 @@ class Solver:
     decimate: int = _f(5, "1", "keep every n-th step in the output", "assumption", "int_pos")
     bound_pu: float = _f(50.0, "pu", "divergence bound on every state (per-unit scale)",
                          "assumption")
+    settle_s: float = _f(1.5, "s", "settling time of a perturbed run before the sweep's FFT "
+                         "window: several time constants of the slowest device mode",
+                         "measured on paper-sim, Krp 0.15 (emt/devices/dfig/__init__.py)")
 
     def __post_init__(self):
         _validate(self, "solver")
