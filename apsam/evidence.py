@@ -196,7 +196,10 @@ def beyond_range(model: ModelRoute, freq_hz: np.ndarray) -> list[Suspect]:
 
     A zero whose frequency lies outside the data, or within two sample intervals of an end,
     and whose real part is not :data:`SIGNIFICANCE` uncertainties left of the axis: the data
-    cannot exclude an RHP zero there. The same for an RHP zero of a fit two poles richer
+    cannot exclude an RHP zero there; a stable doublet (:meth:`ModelRoute.is_doublet`, a
+    zero next to a pole of the device model that it nearly cancels, e.g. a spurious pole the fit
+    put past the end) is left out, as everywhere: its uncertainty is the pole's, not the
+    pair's. The same for an RHP zero of a fit two poles richer
     (:attr:`ModelRoute.higher_rhp_zeros`): on noisy data the accepted order stops at the
     noise, and a resonance past the end that only bends the data's last samples may need the
     two poles more (measured on exact cases with the critical zero at 1100-1400 Hz, data to
@@ -223,7 +226,7 @@ def beyond_range(model: ModelRoute, freq_hz: np.ndarray) -> list[Suspect]:
         fz = z.freq_hz
         if edge_lo <= fz <= edge_hi:
             continue
-        if z.zero.real < -SIGNIFICANCE * z.uncertainty[0]:
+        if z.zero.real < -SIGNIFICANCE * z.uncertainty[0] or model.is_doublet(z):
             continue
         end = hi if fz > edge_hi else lo
         target = end + 1.5 * (fz - end) if abs(fz - end) > 0 else end
@@ -232,4 +235,60 @@ def beyond_range(model: ModelRoute, freq_hz: np.ndarray) -> list[Suspect]:
                            f"({fz:.1f} Hz) at or beyond the end of the data ({end:g} Hz), "
                            f"{'right of' if z.zero.real > 0 else 'near'} the axis: extend the "
                            f"scan to {target:.0f} Hz"))
+    return out
+
+
+#: Share of the data's span at each end that :func:`end_misfit` looks at, and the number of
+#: averaging windows there.
+END_BAND = 0.1
+END_WINDOWS = 4
+
+#: Misfit significance at an end: the window averages' chi-square, in standard deviations
+#: above its degrees of freedom.
+END_Z = 5.0
+
+
+def end_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray,
+               noise_rel: float) -> list[Suspect]:
+    """The data's ends where the model does not fit the samples to their noise.
+
+    The winding closes the curve past the ends by ``D ~ c s^k``, the model by its own
+    rational continuation; both assume the response has settled. A resonance past the end
+    (an RHP zero of D beside a lightly damped device pole) bends the last samples; a model
+    that left it out fits them systematically worse than the noise, a misfit that averaging
+    over neighbouring samples keeps while the noise averages out. The relative residual
+    ``(Y - Y_model) / ||Y||`` over the outer :data:`END_BAND` of the span at each end is
+    averaged over :data:`END_WINDOWS` windows; with the per-entry variance ``s^2 / 4`` (``s``
+    the larger of the noise and the model's RMS residual over all samples) the window means'
+    squares sum to a chi-square, significant at :data:`END_Z` standard deviations.
+
+    Measured on the acceptance classes (:mod:`apsam.synthetic_cases`, 1 Hz, 0.1-1 % noise):
+    the class with its critical zero 150-400 Hz past the end of the data, when the accepted
+    fit left the resonance out (1 % noise), 17 to 270 standard deviations at an end; every
+    other class between -3.3 and +1.
+    """
+    f = np.asarray(freq_hz, dtype=float)
+    y = np.asarray(y_msd, dtype=complex).reshape(f.size, -1)
+    r = (y - model_admittance(model, f).reshape(f.size, -1)) / np.maximum(
+        np.linalg.norm(y, axis=1), 1e-300)[:, None]
+    s2 = max(float(np.mean(np.sum(np.abs(r) ** 2, axis=1))), noise_rel ** 2) / y.shape[1]
+    span = f[-1] - f[0]
+    out = []
+    for end, idx in ((f[0], np.flatnonzero(f <= f[0] + END_BAND * span)),
+                     (f[-1], np.flatnonzero(f >= f[-1] - END_BAND * span))):
+        m = idx.size // END_WINDOWS
+        if m < 2:
+            continue
+        means = r[idx[:m * END_WINDOWS]].reshape(END_WINDOWS, m, -1).mean(axis=1)
+        dof = 2 * means.size
+        z = (float(np.sum(np.abs(means) ** 2)) * m / s2 - dof) / np.sqrt(2.0 * dof)
+        if z <= END_Z:
+            continue
+        target = end + 0.5 * (end - model.f1_hz)
+        out.append(Suspect(min(end, target), max(end, target), "beyond-range",
+                           f"the global model does not fit the last samples before {end:g} Hz "
+                           f"to their noise (a systematic misfit {z:.0f} standard deviations "
+                           "above it): the response has not settled there, and a resonance or "
+                           "zero past the end cannot be excluded; extend the scan to "
+                           f"{target:.0f} Hz"))
     return out

@@ -255,11 +255,13 @@ def _hybrid_correction(prep, form: str, model, suspects, count, notes: list[str]
 def _check_range(prep, path, model, notes: list[str],
                  unresolved: list[UnresolvedInterval]) -> bool:
     """Rule 4 and the closure: False when a model zero at or beyond the data's ends is not
-    clearly stable, or the ends do not close the D curve and no converged model vouches for
+    clearly stable, the model misfits the data's ends (:func:`apsam.evidence.end_misfit`), or
+    the ends do not close the D curve and no converged model vouches for
     the count."""
     ok = True
     if model is not None:
-        for s in ev.beyond_range(model, prep.f):
+        for s in ev.beyond_range(model, prep.f) + ev.end_misfit(model, prep.f, prep.y.matrix,
+                                                                 model.noise_rel):
             ok = False
             unresolved.append(UnresolvedInterval(float(s.fmin_hz), float(s.fmax_hz), s.text))
             notes.append(s.text)

@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from apsam import evidence as ev
 from apsam import synthetic as sy
 from apsam import synthetic_cases as sc
-from apsam.assess import assess
+from apsam.assess import assess, prepare
 from apsam.grid import SeriesRLC
 from apsam.io import read_response
 from apsam.model_route import model_route
@@ -273,3 +274,53 @@ def test_a_zero_in_the_f1_gap_that_an_order_step_moves_across_the_axis_is_unreso
         assert not a.resolved
         b = quiet_assess(noisy(case.response(f), 1e-3, seed), grid)
         assert b.resolved and b.rhp_zeros == case.truth == 2, b.warnings
+
+
+def test_a_spurious_pole_past_the_end_with_its_cancelling_zero_is_no_blind_spot():
+    """Class strong, case 1 (+3 1/s at 61 Hz, series C), 0.3 % undeclared noise (the draw of
+    the acceptance run that showed it): the 8-pole fit puts a spurious pole at -902 + 6557j
+    (1044 Hz, past the data) with a zero next to it, whose uncertainty (~1000 1/s) is the
+    pole's. Such a doublet nearly cancels in D and is left out of the beyond-range check, as
+    of every other; the verdict stays resolved with the right count. A zero past the end
+    that is no doublet (class beyond) still is one: the test above."""
+    case = sc.cases("strong", 2)[1]
+    f = sc.plan(1.0, case.c_f)
+    y = sc.sy.admittance_msd(case.device, f, sc.F1_HZ)
+    rng = np.random.default_rng([7, 30, 0])
+    eps = rng.standard_normal(y.shape) + 1j * rng.standard_normal(y.shape)
+    grid = SeriesRLC(sc.R_OHM, sc.L_H, case.c_f)
+    data = FrequencyResponse(f, y * (1 + 3e-3 * eps / np.sqrt(2)), 50.0)
+    a = quiet_assess(data, grid)
+    prep = prepare(data, grid, "admittance", "auto")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mr = model_route(prep.f, prep.y.matrix, 50.0, grid, a.extra["noise_rel"])
+    past = [z for z in mr.zeros if z.freq_hz > f[-1]]
+    assert any(mr.is_doublet(z) and abs(z.zero.real) <= 3 * z.uncertainty[0] for z in past)
+    assert a.resolved and a.rhp_zeros == case.truth == 2, a.warnings
+
+
+def _route(case, rel, seed, span=1000.0):
+    y = noisy(case.response(_uniform(span)), rel, seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        est = estimate_noise_rel(y.freq_hz, y.matrix)
+        return y, est, model_route(y.freq_hz, y.matrix, 50.0, SeriesRLC(sc.R_OHM, sc.L_H), est)
+
+
+def test_ends_the_model_misfits_are_a_blind_spot_and_ends_it_fits_are_not():
+    """At 1 % undeclared noise the accepted fit of a class-beyond case can leave the resonance
+    past the end out altogether (no zero past the end, none in the richer fit: a resolved
+    stable verdict, 2 of 8 in the acceptance run); its misfit of the last samples is what
+    shows it (:func:`apsam.evidence.end_misfit`). Cases of the other classes at the same noise,
+    whose ends have settled, are not flagged."""
+    for i in (2, 7):
+        case = sc.cases("beyond", i + 1)[i]
+        y, est, mr = _route(case, 1e-2, 5)
+        assert ev.end_misfit(mr, y.freq_hz, y.matrix, est), i
+        a = quiet_assess(y, SeriesRLC(sc.R_OHM, sc.L_H))
+        assert not a.resolved and any("extend the scan" in w for w in a.warnings)
+    for name, i in (("seed-sim", 0), ("seed-sim", 1), ("near-f1", 0), ("strong", 3)):
+        case = sc.cases(name, i + 1)[i]
+        y, est, mr = _route(case, 1e-2, 5)
+        assert not ev.end_misfit(mr, y.freq_hz, y.matrix, est), (name, i)
