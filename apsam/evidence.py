@@ -25,7 +25,7 @@ import dataclasses
 
 import numpy as np
 
-from .model_route import ModelRoute
+from .model_route import RESIDUAL_FLOOR, ModelRoute
 
 TWO_PI = 2.0 * np.pi
 
@@ -259,7 +259,9 @@ def end_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray,
     over neighbouring samples keeps while the noise averages out. The relative residual
     ``(Y - Y_model) / ||Y||`` over the outer :data:`END_BAND` of the span at each end is
     averaged over :data:`END_WINDOWS` windows; with the per-entry variance ``s^2 / 4`` (``s``
-    the larger of the noise and the model's RMS residual over all samples) the window means'
+    the largest of the noise, the model's RMS residual over all samples and
+    :data:`apsam.model_route.RESIDUAL_FLOOR`, below which exact data are fitted to the
+    rounding of the fit's linear algebra, a misfit no noise test applies to) the window means'
     squares sum to a chi-square, significant at :data:`END_Z` standard deviations.
 
     Measured on the acceptance classes (:mod:`apsam.synthetic_cases`, 1 Hz, 0.1-1 % noise):
@@ -271,7 +273,8 @@ def end_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray,
     y = np.asarray(y_msd, dtype=complex).reshape(f.size, -1)
     r = (y - model_admittance(model, f).reshape(f.size, -1)) / np.maximum(
         np.linalg.norm(y, axis=1), 1e-300)[:, None]
-    s2 = max(float(np.mean(np.sum(np.abs(r) ** 2, axis=1))), noise_rel ** 2) / y.shape[1]
+    s2 = max(float(np.mean(np.sum(np.abs(r) ** 2, axis=1))), noise_rel ** 2,
+             RESIDUAL_FLOOR ** 2) / y.shape[1]
     span = f[-1] - f[0]
     out = []
     for end, idx in ((f[0], np.flatnonzero(f <= f[0] + END_BAND * span)),

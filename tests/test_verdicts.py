@@ -313,7 +313,7 @@ def test_ends_the_model_misfits_are_a_blind_spot_and_ends_it_fits_are_not():
     past the end out altogether (no zero past the end, none in the richer fit: a resolved
     stable verdict, 2 of 8 in the acceptance run); its misfit of the last samples is what
     shows it (:func:`apsam.evidence.end_misfit`). Cases of the other classes at the same noise,
-    whose ends have settled, are not flagged."""
+    whose ends have settled, are not flagged, nor exact data."""
     for i in (2, 7):
         case = sc.cases("beyond", i + 1)[i]
         y, est, mr = _route(case, 1e-2, 5)
@@ -323,4 +323,14 @@ def test_ends_the_model_misfits_are_a_blind_spot_and_ends_it_fits_are_not():
     for name, i in (("seed-sim", 0), ("seed-sim", 1), ("near-f1", 0), ("strong", 3)):
         case = sc.cases(name, i + 1)[i]
         y, est, mr = _route(case, 1e-2, 5)
+        assert not ev.end_misfit(mr, y.freq_hz, y.matrix, est), (name, i)
+    # exact data are fitted to rounding, a misfit no noise test applies to (z ~ 100 at the
+    # ends of these two at 0.5 Hz without the floor)
+    for name, i in (("seed-sim", 0), ("near-f1", 3)):
+        case = sc.cases(name, i + 1)[i]
+        y = case.response(_uniform(1000.0, 0.5))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            est = estimate_noise_rel(y.freq_hz, y.matrix)
+            mr = model_route(y.freq_hz, y.matrix, 50.0, SeriesRLC(sc.R_OHM, sc.L_H), est)
         assert not ev.end_misfit(mr, y.freq_hz, y.matrix, est), (name, i)
