@@ -9,7 +9,11 @@ nature, besides the intervals that :func:`apsam.crossings.ambiguous_intervals` f
   ``|sigma_p| / pi`` Hz, is less than one interval): D can make a small loop between two
   samples there (a pole-zero pair of D, the zero on either side of the axis);
 * the data's ends: beyond them the closure assumes ``D ~ c s^k``; a zero just past the end
-  (or a resonance the data only begin to show) is not seen.
+  (or a resonance the data only begin to show) is not seen. Two witnesses: a model zero at or
+  past an end that is not clearly stable (:func:`beyond_range`; its uncertainty is the fit's
+  covariance carried to the zero, :mod:`apsam.fit_covariance`, which grows with the distance
+  from the samples), and an end the model does not fit to the noise (:func:`end_misfit`:
+  the response has not settled, and what the model left out may be such a zero).
 
 Each is found here from the data and the global model (:mod:`apsam.model_route`) and comes
 back as a :class:`Suspect` with the frequencies to add. For the first two, the model's
