@@ -195,15 +195,32 @@ def settled(model: ModelRoute, suspect: Suspect) -> tuple[bool, str]:
     return True, ""
 
 
+#: A stable zero within this fraction of a device-model pole's damping from it cancels it
+#: (:func:`beyond_range`; measured: a spurious pair past the end at 1e-4, a poorly placed
+#: resonance at 0.24).
+CANCEL_FRACTION = 0.01
+
+
+def _cancels(model: ModelRoute, zero) -> bool:
+    if zero.zero.real > 0 or model.device_poles.size == 0:
+        return False
+    p = model.device_poles[np.argmin(np.abs(model.device_poles - zero.zero))]
+    return bool(abs(p - zero.zero) < CANCEL_FRACTION * abs(p.real))
+
+
 def beyond_range(model: ModelRoute, freq_hz: np.ndarray) -> list[Suspect]:
     """Zeros of the model past (or at) the data's ends that are not clearly stable.
 
     A zero whose frequency lies outside the data, or within two sample intervals of an end,
     and whose real part is not :data:`SIGNIFICANCE` uncertainties left of the axis: the data
-    cannot exclude an RHP zero there; a stable doublet (:meth:`ModelRoute.is_doublet`, a
-    zero next to a pole of the device model that it nearly cancels, e.g. a spurious pole the fit
-    put past the end) is left out, as everywhere: its uncertainty is the pole's, not the
-    pair's. The same for an RHP zero of a fit two poles richer
+    cannot exclude an RHP zero there; a stable zero that cancels a pole of the device model to
+    :data:`CANCEL_FRACTION` of the pole's damping (a spurious pole the fit put past the end,
+    with its zero: its uncertainty is the pole's, not the pair's) is left out. Not every
+    doublet of :meth:`ModelRoute.is_doublet`: a zero past the end beside a pole (within a
+    quarter of its damping, not cancelling it) is a resonance the data only begin to show, and
+    its damping and its zero's side are not settled whatever the first-order uncertainty says
+    (exact: the zero +1 1/s beside the pole -60; fit, 0.3 % noise: -196 +- 65 beside -253, a
+    "significant" stable zero). The same for an RHP zero of a fit two poles richer
     (:attr:`ModelRoute.higher_rhp_zeros`): on noisy data the accepted order stops at the
     noise, and a resonance past the end that only bends the data's last samples may need the
     two poles more (measured on exact cases with the critical zero at 1100-1400 Hz, data to
@@ -230,7 +247,8 @@ def beyond_range(model: ModelRoute, freq_hz: np.ndarray) -> list[Suspect]:
         fz = z.freq_hz
         if edge_lo <= fz <= edge_hi:
             continue
-        if z.zero.real < -SIGNIFICANCE * z.uncertainty[0] or model.is_doublet(z):
+        if _cancels(model, z) or (z.zero.real < -SIGNIFICANCE * z.uncertainty[0]
+                                  and not model.is_doublet(z)):
             continue
         end = hi if fz > edge_hi else lo
         target = end + 1.5 * (fz - end) if abs(fz - end) > 0 else end

@@ -334,3 +334,21 @@ def test_ends_the_model_misfits_are_a_blind_spot_and_ends_it_fits_are_not():
             est = estimate_noise_rel(y.freq_hz, y.matrix)
             mr = model_route(y.freq_hz, y.matrix, 50.0, SeriesRLC(sc.R_OHM, sc.L_H), est)
         assert not ev.end_misfit(mr, y.freq_hz, y.matrix, est), (name, i)
+
+
+def test_a_resonance_past_the_end_is_unresolved_even_when_its_zero_looks_significant():
+    """Class beyond, case 18 (+1 1/s at 1413 Hz beside a device pole damped -60 1/s), 0.3 %
+    undeclared noise (the acceptance run's draw): the fit places the pair as -196 +- 65 beside
+    -253, a zero 3.03 of its uncertainties left of the axis. A zero past the end beside a pole
+    of the model is a resonance the data only begin to show: unresolved (it was a resolved
+    stable verdict). The same device scanned to +-2000 Hz: resolved, 2 RHP zeros."""
+    case = sc.cases("beyond", 20)[18]
+    grid = SeriesRLC(sc.R_OHM, sc.L_H)
+    f = sc.plan(1.0, None)
+    y = sc.sy.admittance_msd(case.device, f, sc.F1_HZ)
+    rng = np.random.default_rng([7, 30, sc.CLASSES.index("beyond"), 18])
+    eps = rng.standard_normal(y.shape) + 1j * rng.standard_normal(y.shape)
+    a = quiet_assess(FrequencyResponse(f, y * (1 + 3e-3 * eps / np.sqrt(2)), 50.0), grid)
+    assert not a.resolved and any("extend the scan" in w for w in a.warnings), a.warnings
+    b = quiet_assess(noisy(case.response(_uniform(2000.0)), 3e-3, 1), grid)
+    assert b.resolved and b.rhp_zeros == case.truth == 2, b.warnings
