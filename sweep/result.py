@@ -50,7 +50,7 @@ def mirror_pair(matrix: np.ndarray) -> np.ndarray:
     spectrum of a real signal at ``-f`` is the conjugate of that at ``f``). ``(n, 2, 2)``.
 
     ``apsam.msd.mirror_matrix`` states the same relation for data; the sweep needs it only
-    to fill the half of a plan it measured as mirrors, and ``tests/test_sweep_plan.py``
+    to fill the half of a plan it measured as mirrors, and ``tests/test_sweep_result.py``
     checks the two agree.
     """
     return np.conj(matrix[..., ::-1, ::-1])
