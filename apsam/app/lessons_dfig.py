@@ -75,12 +75,23 @@ def critical_pole_view(step_hz: float = 1.0, noise: float = 0.0, sigma: float = 
     rows = estimator_table(sigma, steps=sorted({2.0, 1.0, 0.5, float(step_hz)}, reverse=True),
                            noise=noise)
     exact = lesson_device(sigma)[1]
+    refs = [exact, complex(exact.real, mirror_omega(exact.imag, F1_HZ))]
+    return _estimates_figure(rows, step_hz, refs, "exact zero and its MSD mirror",
+                             f"estimates at {step_hz:g} Hz, noise {noise:g}",
+                             "error of the real part against the exact zero", floor=1e-8)
+
+
+def _estimates_figure(rows, step_hz: float, refs, ref_label: str, title: str,
+                      err_title: str, floor: float) -> Figure:
+    """Lesson 4's figure: the estimates at ``step_hz`` beside the reference zeros ``refs``
+    (left), and each estimator's real-part error over the sweep intervals of ``rows``, drawn
+    no lower than ``floor`` 1/s (right)."""
     fig = Figure(figsize=(10, 4.0))
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.86, wspace=0.3)
     ax1, ax2 = fig.subplots(1, 2)
-    ax1.plot([exact.real] * 2, [exact.imag, mirror_omega(exact.imag, F1_HZ)], "o", mfc="none",
-             mec="k", ms=12, label="exact zero and its MSD mirror")
     markers = dict(zip(ESTIMATORS, "svD^", strict=True))
+    ax1.plot([z.real for z in refs], [z.imag for z in refs], "o", mfc="none", mec="k",
+             ms=12, label=ref_label)
     for r in rows:
         if r["step_hz"] == float(step_hz) and r["zero"] is not None:
             ax1.plot([r["zero"].real], [r["zero"].imag], markers.get(r["estimator"], "."),
@@ -88,7 +99,7 @@ def critical_pole_view(step_hz: float = 1.0, noise: float = 0.0, sigma: float = 
     ax1.axvline(0, color="0.3", lw=0.6)
     ax1.set_xlabel("\u03c3 (1/s)")
     ax1.set_ylabel("\u03c9 (rad/s)")
-    ax1.set_title(f"estimates at {step_hz:g} Hz, noise {noise:g}", fontsize=9)
+    ax1.set_title(title, fontsize=9)
     ax1.legend(fontsize=8)
     ax1.grid(True, lw=0.3)
     for name in ESTIMATORS:
@@ -96,11 +107,11 @@ def critical_pole_view(step_hz: float = 1.0, noise: float = 0.0, sigma: float = 
                if r["estimator"] == name and r["err_real"] is not None]
         if pts:
             x, y = zip(*pts, strict=True)
-            ax2.semilogy(x, np.maximum(y, 1e-8), markers[name] + "-", label=name)
+            ax2.semilogy(x, np.maximum(y, floor), markers[name] + "-", label=name)
     ax2.set_xlabel("sweep interval (Hz)")
     ax2.set_ylabel("|error of \u03c3| (1/s)")
     ax2.invert_xaxis()
-    ax2.set_title("error of the real part against the exact zero", fontsize=9)
+    ax2.set_title(err_title, fontsize=9)
     ax2.legend(fontsize=8)
     ax2.grid(True, lw=0.3, which="both")
     return fig
@@ -173,36 +184,11 @@ def dfig_critical_pole_view(krp: float = 0.1, step_hz: float = 1.0) -> Figure:
     """Callback: the estimators on the swept DFIG at ``krp``: the estimates at ``step_hz``
     beside the eigenvalue, and every estimator's error at 2, 1 and 0.5 Hz."""
     rows = dfig_estimator_table(krp)
-    fig = Figure(figsize=(10, 4.0))
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.86, wspace=0.3)
-    ax1, ax2 = fig.subplots(1, 2)
-    markers = dict(zip(ESTIMATORS, "svD^", strict=True))
     shown = [r for r in rows if r["step_hz"] == float(step_hz) and r["zero"] is not None]
-    refs = {complex(r["exact"]) for r in shown}
-    ax1.plot([z.real for z in refs], [z.imag for z in refs], "o", mfc="none", mec="k", ms=12,
-             label="eigenvalue (linearised model)")
-    for r in shown:
-        ax1.plot([r["zero"].real], [r["zero"].imag], markers[r["estimator"]],
-                 label=r["estimator"])
-    ax1.axvline(0, color="0.3", lw=0.6)
-    ax1.set_xlabel("\u03c3 (1/s)")
-    ax1.set_ylabel("\u03c9 (rad/s)")
-    ax1.set_title(f"paper-sim, Krp = {krp:g}: estimates at {step_hz:g} Hz", fontsize=9)
-    ax1.legend(fontsize=8)
-    ax1.grid(True, lw=0.3)
-    for name in ESTIMATORS:
-        pts = [(r["step_hz"], r["err_real"]) for r in rows
-               if r["estimator"] == name and r["err_real"] is not None]
-        if pts:
-            x, yv = zip(*pts, strict=True)
-            ax2.semilogy(x, np.maximum(yv, 1e-6), markers[name] + "-", label=name)
-    ax2.set_xlabel("sweep interval (Hz)")
-    ax2.set_ylabel("|error of \u03c3| (1/s)")
-    ax2.invert_xaxis()
-    ax2.set_title("error of the real part against the eigenvalue", fontsize=9)
-    ax2.legend(fontsize=8)
-    ax2.grid(True, lw=0.3, which="both")
-    return fig
+    refs = sorted({complex(r["exact"]) for r in shown}, key=lambda z: (z.real, z.imag))
+    return _estimates_figure(rows, step_hz, refs, "eigenvalue (linearised model)",
+                             f"paper-sim, Krp = {krp:g}: estimates at {step_hz:g} Hz",
+                             "error of the real part against the eigenvalue", floor=1e-6)
 
 
 # --------------------------------------------------------------------------------------------
