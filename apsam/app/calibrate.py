@@ -63,6 +63,7 @@ from apsam.errors import InputError
 from apsam.response import FrequencyResponse
 
 from .calibrate_model import NOISE_FLOOR, PENALTY, ModelAccess, TargetFit, field_info
+from .cli_common import parse_range
 
 __all__ = ["NOISE_FLOOR", "PENALTY", "CalibrationResult", "FreeParameter", "ModeTarget",
            "ScanTarget", "TargetFit", "calibrate", "parse_free", "parse_mode_target",
@@ -117,20 +118,7 @@ class FreeParameter:
 
 def parse_free(text: str) -> FreeParameter:
     """``"group.field=LO:HI"`` -> :class:`FreeParameter`; InputError naming what is wrong."""
-    key, sep, rng = str(text).partition("=")
-    key = key.strip()
-    lo_s, sep2, hi_s = rng.partition(":")
-    if not (sep and sep2 and "." in key):
-        raise InputError(f"--free {text!r} must look like group.field=LO:HI, e.g. "
-                         "dclink.c_f=5e-3:80e-3")
-    try:
-        lo, hi = float(lo_s), float(hi_s)
-    except ValueError:
-        raise InputError(f"--free {text!r}: LO and HI must be numbers") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise InputError(f"--free {text!r}: LO and HI must be finite")
-    if not lo < hi:
-        raise InputError(f"--free {text!r}: the range must have LO < HI")
+    key, lo, hi = parse_range(text, "--free", "dclink.c_f=5e-3:80e-3", dotted=True)
     return FreeParameter(key, lo, hi)
 
 

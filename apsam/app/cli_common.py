@@ -82,3 +82,24 @@ def jsonable(value):
     if isinstance(value, np.bool_):
         return bool(value)
     return value
+
+
+def parse_range(text: str, option: str, example: str, *, dotted: bool = False
+                ) -> tuple[str, float, float]:
+    """``NAME=LO:HI`` -> ``(name, lo, hi)`` with finite ``lo < hi``; ``dotted`` asks for a
+    ``group.field`` name. InputError naming ``option``, the text and what is wrong."""
+    name, sep, rng = str(text).partition("=")
+    name = name.strip()
+    lo_s, sep2, hi_s = rng.partition(":")
+    form = "group.field=LO:HI" if dotted else "NAME=LO:HI"
+    if not (sep and sep2 and name and ("." in name or not dotted)):
+        raise InputError(f"{option} {text!r} must look like {form}, e.g. {example}")
+    try:
+        lo, hi = float(lo_s), float(hi_s)
+    except ValueError:
+        raise InputError(f"{option} {text!r}: LO and HI must be numbers") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InputError(f"{option} {text!r}: LO and HI must be finite")
+    if not lo < hi:
+        raise InputError(f"{option} {text!r}: the range must have LO < HI")
+    return name, lo, hi

@@ -39,7 +39,7 @@ from apsam.app import models
 from apsam.errors import InputError
 from apsam.grid import SeriesRLC
 
-from .cli_common import jsonable
+from .cli_common import jsonable, parse_range
 
 FORMS = ("admittance", "impedance")
 
@@ -91,20 +91,7 @@ def register(subparsers):
 # -- input -------------------------------------------------------------------------------
 def parse_vary(text: str) -> tuple[str, float, float]:
     """``NAME=LO:HI`` -> (name, lo, hi); InputError naming what is wrong."""
-    name, sep, rng = text.partition("=")
-    name = name.strip()
-    lo_s, sep2, hi_s = rng.partition(":")
-    if not (sep and sep2 and name):
-        raise InputError(f"--vary {text!r} must look like NAME=LO:HI, e.g. k=0:0.6")
-    try:
-        lo, hi = float(lo_s), float(hi_s)
-    except ValueError:
-        raise InputError(f"--vary {text!r}: LO and HI must be numbers") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise InputError(f"--vary {text!r}: LO and HI must be finite")
-    if not lo < hi:
-        raise InputError(f"--vary {text!r}: the range must have LO < HI")
-    return name, lo, hi
+    return parse_range(text, "--vary", "k=0:0.6")
 
 
 def _check_numbers(args) -> None:
