@@ -4,7 +4,7 @@ A stable, real dq-frame device ``Y_dq(s) = C (sI - A)^-1 B + D`` (inputs: termin
 ``[v_d, v_q]``; outputs: the current ``[i_d, i_q]`` *into* the device) on a series R-L(-C)
 branch to an infinite bus. The zeros of ``D(s) = det(I + Z_grid Y_DFIG)`` are then exactly the
 eigenvalues of the interconnection, shifted into the stationary frame: a dq eigenvalue
-``lambda`` is the MSD zero ``lambda + j w1`` (design.md item 5). So verdicts, RHP-zero counts
+``lambda`` is the MSD zero ``lambda + j w1`` (seed eq. 7). So verdicts, RHP-zero counts
 and critical poles can be tested against the truth, at any sampling, with or without C.
 
 These are used by the tests and by teachers; nothing here is used by the assessment itself.

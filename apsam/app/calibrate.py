@@ -11,7 +11,7 @@ Targets
 -------
 * A mode, ``"rsc.kp=0.15: -0.167+348.818j"`` (:func:`parse_mode_target`): operating-point
   overrides before the colon (comma-separated, none allowed), the pole after it in the
-  stationary frame (sigma in 1/s, omega in rad/s; design.md item 5). A closed-loop dq
+  stationary frame (sigma in 1/s, omega in rad/s; README "Conventions"). A closed-loop dq
   eigenvalue ``sigma + j w_d`` is the stationary pair ``sigma + j(w1 + w_d)`` and
   ``sigma + j|w1 - w_d|``. With ``match="nearest"`` (the default) the target is matched to
   the image nearest to it among the oscillatory modes whose image lies within ``band_rad_s``

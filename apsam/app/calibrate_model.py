@@ -82,7 +82,7 @@ def device_matrix(scenario, freq_hz) -> np.ndarray:
 
 def stationary_images(eigenvalues: np.ndarray, f1_hz: float) -> np.ndarray:
     """``(m, 2)`` stationary-frame images ``sigma + j(w1 + w_d)``, ``sigma + j|w1 - w_d|``
-    of the ``m`` oscillatory dq eigenvalues with ``w_d > 0`` (design.md item 5)."""
+    of the ``m`` oscillatory dq eigenvalues with ``w_d > 0`` (seed eq. 7)."""
     lam = np.asarray(eigenvalues, dtype=complex)
     lam = lam[lam.imag > 1e-6 * np.maximum(np.abs(lam), 1e-300)]
     w1 = 2 * math.pi * f1_hz

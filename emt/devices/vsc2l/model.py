@@ -3,7 +3,7 @@
 Frame and units
 ---------------
 Plant states are SI (V and A peak, space-vector magnitudes) in the rig's frame
-``x_dq = x_ab exp(-j w1 t)``, q leading d (design.md item 1); the rig's frame is the
+``x_dq = x_ab exp(-j w1 t)``, q leading d (emt/seam.py); the rig's frame is the
 infinite bus (grid-connected) or the ideal PCC source (terminal rig). The plant is referred
 to the converter (66 kV) side; the PCC quantities (220 kV side, the seam's terminal) are
 ``v_pcc = n v'``, ``i_pcc = i' / n`` with ``n = transformer.v_hv_v / transformer.v_lv_v``.
