@@ -26,7 +26,7 @@ def test_admittance_matches_small_signal_runs(case):
     f1 = sc.params.machine.f_rated_hz
     tones = np.array([-40.0, 7.0, 23.0, 56.0, 91.0])
     # mirrors 140, 93, 77, 44, 9 Hz: no tone sits on another's mirror, so the bin at fp
-    # is Y11 a and the conjugated bin at 2 f1 - fp is Y21 a (design.md item 2)
+    # is Y11 a and the conjugated bin at 2 f1 - fp is Y21 a (README, Conventions)
     amp = 1e-3 * bases(sc.params).v_peak * np.exp(1j * np.arange(tones.size))
     run = emt.simulate_device(sc, 5.0, dt=20e-6, tones_hz=tones, tone_phasors=amp,
                               t_record=4.0, decimate=5, op=op)
@@ -64,7 +64,7 @@ def test_eigenvalues_are_zeros_of_return_difference(case):
     for lam in eig.eigenvalues:
         if lam.real < -60 or abs(lam.imag) < 1.0:
             continue
-        s0 = lam + 1j * w1  # dq eigenvalue -> MSD zero (design.md item 5)
+        s0 = lam + 1j * w1  # dq eigenvalue -> MSD zero (README, Conventions)
         ring = s0 + 2.0 * np.exp(2j * np.pi * np.arange(16) / 16)
         # a simple zero: |D| at the eigenvalue is far below |D| on a ring of radius 2/s
         assert abs(d_at(s0)[0]) < 1e-5 * np.min(np.abs(d_at(ring))), lam

@@ -196,7 +196,7 @@ def test_emt_series_compensated_gnc_agrees_with_eigenvalues(cs):
     f = f[np.abs(f - 2 * F1) > 1e-9]
     y = models.device_admittance(sc, f)
     ev = np.asarray(emt.closed_loop_eigen(sc).eigenvalues)
-    truth = int(np.sum(ev.real > 0))  # each dq eigenvalue is one MSD zero (design.md item 5)
+    truth = int(np.sum(ev.real > 0))  # each dq eigenvalue is one MSD zero (README, Conventions)
     poles = grid.axis_poles_hz(F1)
     det = g.gnc_details(f, grid.impedance(f, F1), y.matrix, F1, poles,
                         axis_pole_alphas(f, poles))

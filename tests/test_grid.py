@@ -3,7 +3,7 @@
 Reference: a series R-L(-C) branch in the synchronous dq frame (q leading d, ``J`` = multiply
 by j) has ``Z_dq(s) = R + s L + w1 L J + (C (s + w1 J))^-1`` as a real 2x2 transfer; its MSD
 form ``A Z_dq(s - j w1) A^-1`` must be ``diag(Z(s), Z(s - j 2 w1))`` with
-``Z(s) = R + s L + 1/(s C)`` (design.md item 4).
+``Z(s) = R + s L + 1/(s C)`` (README, Conventions).
 """
 
 import numpy as np

@@ -241,7 +241,7 @@ def abc_from_dq_mode(t, f1_hz, sigma, fd_hz):
 
     x_dq = I0 + e^{sigma t} (a_d cos(w_d t + p_d) + j a_q cos(w_d t + p_q)); then
     x_ab = x_dq e^{j w1 t} and x_a = Re(x_ab), x_b = Re(x_ab / a), x_c = Re(x_ab / a^2), which
-    is the inverse of the amplitude-invariant space vector of design.md item 1.
+    is the inverse of the amplitude-invariant space vector of the README's Conventions.
     """
     wd = TWO_PI * fd_hz
     env = np.exp(sigma * t)

@@ -38,7 +38,7 @@ W1 = 2 * math.pi * 50.0
 def test_on_branch_maps_a_zero_to_its_mirror():
     z = complex(-0.3, W1 + 40.0)
     assert on_branch(z, 50.0, "f1+fd") == z
-    # the mirror of sigma + j(w1 + wd) is sigma + j(w1 - wd): design.md item 5
+    # the mirror of sigma + j(w1 + wd) is sigma + j(w1 - wd) (seed eq. 7)
     assert on_branch(z, 50.0, "f1-fd") == pytest.approx(complex(-0.3, W1 - 40.0))
     assert on_branch(on_branch(z, 50.0, "f1-fd"), 50.0, "f1+fd") == pytest.approx(z)
     assert branch_of(W1 + 1.0, 50.0) == "f1+fd"
