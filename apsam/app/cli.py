@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import gc
 import importlib
+import os
 import re
 import sys
 
@@ -112,8 +113,14 @@ def entry() -> None:
     (:func:`gc.freeze`), so the interpreter's final collections do not traverse the ~1e5
     objects numba and scipy leave: measured 0.3-0.8 s of wall (0.2 s of CPU) per ``apsam
     sweep`` on the project's 2-core machine. Only in the process's own exit, not in
-    :func:`main` (which tests and scripts call many times in one process)."""
-    code = main()
+    :func:`main` (which tests and scripts call many times in one process). Output piped
+    into a reader that stops early (``| head``) ends quietly."""
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:  # `apsam ... | head`: the reader left; no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 0
     gc.freeze()
     sys.exit(code)
 
