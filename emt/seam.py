@@ -3,8 +3,9 @@ sweep rig, the linearisation, validation, studies and calibration can use it unc
 
 A device is a sub-package ``emt.devices.<name>`` whose ``DEVICE`` object implements
 :class:`Device`, plus one scenario file ``emt/scenarios/<scenario>.toml`` whose
-``[scenario]`` table says ``device = "<kind>"`` (``DEVICE.kind``); :func:`device` finds it
-by that kind, so nothing else needs an edit. The DFIG (``emt.devices.dfig``), the sweep
+``[scenario]`` table says ``device = "<kind>"`` (``DEVICE.kind``; the sub-package is named
+after it without hyphens); :func:`device` finds it by that kind, so nothing else needs an
+edit. The DFIG (``emt.devices.dfig``), the sweep
 tests' exact toy (``emt.devices.toy``) and the grid-following 2-level VSC
 (``emt.devices.vsc2l``) are such devices.
 
@@ -29,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import importlib
+import importlib.util
 import pkgutil
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol
@@ -165,10 +167,15 @@ class Device(Protocol):
     # ratings and model-validity checks at its operating point (:mod:`emt.checks`).
 
 
+def _package_of(kind: str) -> str:
+    """The sub-package of a device kind: its name without hyphens (``vsc-2l`` -> ``vsc2l``)."""
+    return f"{DEVICES_PACKAGE}.{kind.replace('-', '')}"
+
+
 @functools.cache
 def device_modules() -> dict[str, str]:
-    """``{kind: module}`` of every device sub-package in :data:`DEVICES_PACKAGE` (each
-    imported once to read ``DEVICE.kind``; a device package imports no numba)."""
+    """``{kind: module}`` of every device sub-package in :data:`DEVICES_PACKAGE` (each one
+    imported to read ``DEVICE.kind``: for listings and error messages, not for a lookup)."""
     pkg = importlib.import_module(DEVICES_PACKAGE)
     out = {}
     for info in pkgutil.iter_modules(pkg.__path__):
@@ -182,15 +189,19 @@ def device_modules() -> dict[str, str]:
 
 
 def device(kind: str) -> Device:
-    """The ``DEVICE`` object of a device kind.
+    """The ``DEVICE`` object of a device kind: only its own sub-package is imported
+    (:func:`_package_of`).
 
     Raises
     ------
     InputError
         If no device sub-package declares that kind.
     """
-    modules = device_modules() if kind != DEFAULT_KIND else {DEFAULT_KIND: "emt.devices.dfig"}
-    module = modules.get(kind)
-    if module is None:
-        raise InputError(f"unknown device {kind!r} (devices: {', '.join(sorted(modules))})")
-    return importlib.import_module(module).DEVICE
+    name = _package_of(str(kind))
+    dev = None
+    if name.rpartition(".")[2].isidentifier() and importlib.util.find_spec(name) is not None:
+        dev = getattr(importlib.import_module(name), "DEVICE", None)
+    if dev is None or dev.kind != kind:
+        raise InputError(f"unknown device {kind!r} (devices: "
+                         f"{', '.join(sorted(device_modules()))})")
+    return dev

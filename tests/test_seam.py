@@ -21,6 +21,8 @@ METHODS = ("rig_info", "operating_point", "run_terminal", "simulate", "terminal_
 
 def test_devices_are_discovered():
     assert {"dfig", "toy", "vsc-2l"} <= set(KINDS)
+    for kind, module in seam.device_modules().items():  # the lookup's naming rule holds
+        assert module == "emt.devices." + kind.replace("-", ""), (kind, module)
     with pytest.raises(emt.InputError, match="unknown device"):
         seam.device("no-such-device")
 
