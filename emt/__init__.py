@@ -10,7 +10,6 @@ Imports neither :mod:`sweep` nor :mod:`apsam`. Public API (lazy: numba loads on 
     simulate_device(scenario, t_end, *, dt, tones_hz, tone_phasors, t_record=0.0,
                     decimate=1, op=None) -> TerminalRun   (the sweep rig's runner)
     closed_loop_eigen(scenario) -> EigenResult   device_state_space(scenario) -> StateSpace
-    terminal_admittance_dq(scenario, s_dq) -> ndarray (n, 2, 2), S
     grid_branch(scenario) -> SeriesBranch     device(kind) -> Device
     ParameterStep, VoltageDip, parse_event(text, scenario=None) (events of a run)
     parse_freqs(spec) -> ndarray (Hz)     parse_freqs_exact(spec) -> list[Fraction]
@@ -30,7 +29,6 @@ _EXPORTS = {
     "ParameterStep": "events", "VoltageDip": "events", "parse_event": "events",
     "EigenResult": "linearize", "Mode": "linearize",
     "closed_loop_eigen": "linearize", "device_state_space": "linearize",
-    "terminal_admittance_dq": "linearize",
     "Device": "seam", "RigInfo": "seam", "StateSpace": "seam", "TerminalRun": "seam",
     "device": "seam",
     "SeriesBranch": "network",

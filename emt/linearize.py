@@ -4,9 +4,9 @@
     factors (:func:`closed_loop_eigen`); the rightmost oscillatory mode is the one every
     caller means by "the critical mode" (:meth:`EigenResult.critical_oscillatory`).
 (b) The device alone: ``Y_dq(s) = C (sI - A)^-1 B + D`` from the terminal voltage (d, q; V)
-    to the current into the device (A) (:func:`device_state_space`,
-    :func:`terminal_admittance_dq`). The modified-sequence form of the seed's eq. 7 is
-    ``apsam``'s business (``apsam.msd.dq_to_msd``): this package stays in the dq frame.
+    to the current into the device (A) (:func:`device_state_space`). The modified-sequence
+    form of the seed's eq. 7 is ``apsam``'s business (``apsam.msd.dq_to_msd``): this
+    package stays in the dq frame.
 """
 
 from __future__ import annotations
@@ -74,14 +74,6 @@ def device_state_space(scenario, op=None) -> StateSpace:
     """The device alone, linearised: u = terminal voltage (d, q; V), y = current into the
     device (d, q; A), in the rig's dq frame (:meth:`emt.seam.Device.terminal_state_space`)."""
     return scenario.device.terminal_state_space(scenario.params, op)
-
-
-def terminal_admittance_dq(scenario, s_dq, op=None) -> np.ndarray:
-    """``Y_dq(s)`` of the device alone at complex dq-frame ``s`` (rad/s), S, ``(n, 2, 2)``.
-
-    The stationary-frame frequency ``f`` of a sweep corresponds to ``s = j(2 pi f - w1)``.
-    """
-    return device_state_space(scenario, op).transfer(s_dq)
 
 
 def participation_factors(a: np.ndarray):

@@ -15,14 +15,13 @@ import math
 import numpy as np
 
 from apsam.grid import SeriesRLC
-from apsam.msd import dq_to_msd
 from apsam.response import FrequencyResponse
+from apsam.synthetic import admittance_msd
 
 
 def device_admittance(scenario, freq_hz, op=None) -> FrequencyResponse:
-    """The exact (linearised) device admittance in the MSD at ``freq_hz`` (Hz), siemens.
-
-    ``Y_msd(j w) = A Y_dq(j w - j w1) A^-1`` of :func:`emt.terminal_admittance_dq`.
+    """The exact (linearised) device admittance in the MSD at ``freq_hz`` (Hz), siemens:
+    :func:`apsam.synthetic.admittance_msd` of :func:`emt.device_state_space`.
 
     Returns
     -------
@@ -33,16 +32,9 @@ def device_admittance(scenario, freq_hz, op=None) -> FrequencyResponse:
 
     f1 = emt.rig_info(scenario).f1_hz
     f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
-    y = dq_to_msd(emt.terminal_admittance_dq(scenario, 2j * math.pi * (f - f1), op=op))
+    y = admittance_msd(emt.device_state_space(scenario, op), f, f1)
     return FrequencyResponse(f, y, f1_hz=f1, kind="admittance",
                              meta={**scenario.meta(), "source": "emt.linearize (exact)"})
-
-
-def admittance_msd_at(state_space, s, f1_hz: float) -> np.ndarray:
-    """MSD admittance of a dq-frame state space at complex stationary-frame ``s`` (rad/s):
-    ``A Y_dq(s - j w1) A^-1``, ``(n, 2, 2)``."""
-    s = np.atleast_1d(np.asarray(s, dtype=complex))
-    return dq_to_msd(state_space.transfer(s - 2j * math.pi * f1_hz))
 
 
 def grid_impedance(scenario) -> SeriesRLC:
