@@ -107,19 +107,6 @@ def replace_field(params, key: str, value: float,
     return dataclasses.replace(params, **{group: new})
 
 
-def get_field(params, key: str) -> float:
-    """The value of ``group.field``."""
-    group, _, name = str(key).partition(".")
-    return getattr(getattr(params, group), name)
-
-
-def field_info(params_type: type, key: str) -> dict:
-    """``{"unit", "doc", "source"}`` of ``group.field``."""
-    group, names = resolve_key(params_type, key)
-    fld = {f.name: f for f in dataclasses.fields(group_classes(params_type)[group])}[names[0]]
-    return {k: fld.metadata[k] for k in ("unit", "doc", "source")}
-
-
 def describe_fields(params) -> list[dict]:
     """Every field as ``{"key", "value", "unit", "doc", "source"}`` (for reports)."""
     rows = []

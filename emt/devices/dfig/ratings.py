@@ -31,7 +31,16 @@ import math
 
 import numpy as np
 
-from emt.checks import Check
+# The generic report and warnings of any device's checks live in emt.checks; re-exported
+# here for the callers that name this module.
+from emt.checks import (
+    Check,
+    add_strict_option,
+    check_operating_point,
+    format_checks,
+    operating_report,
+    scenario_warnings,
+)
 from emt.errors import InputError
 
 # .model and .packing (numba) are imported where used: the command line imports this
@@ -170,16 +179,6 @@ def run_warnings(extremes: dict, ratings: Ratings | None = None) -> list[str]:
             out.append(c.message("during the run"))
     return out
 
-
-# The generic report and warnings of any device's checks live in emt.checks; re-exported
-# here for the callers that name this module.
-from emt.checks import (  # noqa: E402
-    add_strict_option,
-    check_operating_point,
-    format_checks,
-    operating_report,
-    scenario_warnings,
-)
 
 __all__ = ["Check", "Ratings", "add_strict_option", "check_operating_point", "format_checks",
            "merge_extremes", "operating_checks", "operating_report", "run_extremes",
