@@ -91,6 +91,8 @@ def scenario_rig(scenario, overrides: Sequence[str] = ()) -> Rig:
         scenario = scenario.with_overrides(overrides)
     info = emt.rig_info(scenario)
     op = emt.operating_point(scenario)
+    # the DFIG's sweeps name their device "emt", as every file written before the seam does
+    # (the scenario's meta adds "device": kind for any other device)
     meta = {"device": scenario.kind if scenario.kind != "dfig" else "emt", **scenario.meta()}
     return Rig(emt.simulate_device, scenario, info.f1_hz, info.v_base_v, info.dt_s,
                info.dt_max_s, info.settle_s, op, meta, info.step_cpu_s, info.tone_cpu_s)
