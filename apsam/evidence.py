@@ -113,8 +113,10 @@ def narrow_resonances(freq_hz: np.ndarray, model: ModelRoute, y_msd: np.ndarray)
 
 
 def model_admittance(model: ModelRoute, freq_hz: np.ndarray) -> np.ndarray:
-    """The fitted device admittance (S, MSD) at ``freq_hz``."""
-    return model.device.transfer(1j * TWO_PI * np.asarray(freq_hz, dtype=float))
+    """The fitted device admittance (S, MSD) at ``freq_hz`` (the fit itself,
+    :attr:`ModelRoute.fitted`, where there is one)."""
+    fit = model.device if model.fitted is None else model.fitted
+    return fit.transfer(1j * TWO_PI * np.asarray(freq_hz, dtype=float))
 
 
 def hybrid_path(freq_hz: np.ndarray, d: np.ndarray, intervals, d_model, fine_step_hz
@@ -148,7 +150,10 @@ def hybrid_path(freq_hz: np.ndarray, d: np.ndarray, intervals, d_model, fine_ste
             new_d.append(np.asarray(d_model(x), dtype=complex))
     fa, da = np.concatenate(new_f), np.concatenate(new_d)
     order = np.argsort(fa, kind="stable")
-    return fa[order], da[order]
+    fa, da = fa[order], da[order]
+    # overlapping intervals insert the same points twice: keep one (the samples come first)
+    keep = np.concatenate([[True], np.diff(fa) > 1e-9])
+    return fa[keep], da[keep]
 
 
 def feature_step_hz(model: ModelRoute, fmin_hz: float, fmax_hz: float) -> float:

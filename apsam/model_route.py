@@ -16,9 +16,8 @@ capacitor's axis frequencies are not zeros). Nothing of the winding is reused: t
 comes from an eigenvalue problem, so a wrong turn of the sampled path (a side of the origin
 misjudged between two samples) and a wrong model disagree rather than agree.
 
-Order. The number of poles rises through :data:`ORDERS` until the fit residual is within
-:data:`RESIDUAL_TARGET` times the scan's noise level (declared or estimated,
-:mod:`apsam.noise`): a model that fits the data to their noise and no further.
+Order (:mod:`apsam.model_order`): the fewest poles that fit the data to their noise with a
+white residual, and no more.
 
 Uncertainty of a zero, per component the root-sum-square of two terms:
 
@@ -47,11 +46,9 @@ import scipy.linalg
 
 from .determinant import d_noise_std
 from .fit_covariance import FitCovariance
+from .model_order import RESIDUAL_FLOOR, SETTLE_ITERATIONS, WHITE_NOISE_MIN, fit_device
 from .msd import A_MSD, A_MSD_INV, msd_to_dq
-from .vector_fit import StateSpace, VectorFit, fit_response, initial_poles
-
-#: Pole counts tried, in order.
-ORDERS = (2, 4, 6, 8, 10, 12, 16, 20, 24, 32, 40)
+from .vector_fit import StateSpace, VectorFit, fit_response
 
 #: Zeros farther than this many times the data's half-band from ``j w1`` are at infinity
 #: (:func:`_finite_part`).
@@ -61,25 +58,27 @@ FAR_FACTOR = 10.0
 #: is a doublet (:meth:`ModelRoute.is_doublet`): the pair nearly cancels in D.
 DOUBLET_FRACTION = 0.25
 
-#: An order step that lowers the residual by less than this fraction does not count as a gain.
-PLATEAU_GAIN = 0.2
-
-#: The fit is accepted when its relative residual is at most this many times the noise.
-RESIDUAL_TARGET = 1.5
-
-#: Residual accepted whatever the noise estimate (below it, exact data are fitted to rounding
-#: of the fit's own linear algebra).
-RESIDUAL_FLOOR = 1e-8
-
 TWO_PI = 2.0 * np.pi
 
 
-#: A residue's second singular value below this fraction of its first is dropped (module
-#: docstring of :func:`minimal_realisation`).
-RANK_TOL = 0.1
+#: A residue direction whose singular value is below this fraction of the first is rounding
+#: whatever the noise (:func:`minimal_realisation`).
+RANK_ROUNDING = 1e-9
 
 
-def minimal_realisation(fit: VectorFit) -> StateSpace:
+def negligible_direction(s_dq: np.ndarray, h_dq: np.ndarray, level: float):
+    """``pole -> singular value``: the largest strength of a residue direction that changes the
+    fit by less than ``level`` (relative) at every sample, ``level min_k |s_k - p| ||H_k||``
+    (a direction ``sigma u v^H / (s - p)`` adds ``sigma / |s_k - p|`` at sample ``k``)."""
+    s_dq = np.asarray(s_dq, dtype=complex)
+    norms = np.linalg.norm(np.asarray(h_dq).reshape(s_dq.size, -1), axis=1)
+
+    def floor(pole: complex) -> float:
+        return float(level * np.min(np.abs(s_dq - pole) * norms))
+    return floor
+
+
+def minimal_realisation(fit: VectorFit, negligible=None) -> StateSpace:
     """A minimal complex realisation of a dq-frame fit (Gilbert's, from the residues).
 
     The fit's own realisation keeps one copy of every pole per input column. A generic device
@@ -87,10 +86,15 @@ def minimal_realisation(fit: VectorFit) -> StateSpace:
     Rosenbrock pencil of a non-minimal realisation has its uncontrollable modes as zeros: a
     spurious zero of D on every pole of the fit. Here each pole ``p`` with residue
     ``R = U S V^H`` gets ``rank(R)`` states (``A = p I``, ``B = S V^H``, ``C = U``). The rank
-    counts singular values above ``RANK_TOL`` of the largest: a second direction that weak is
-    the fit's noise (a genuinely rank-two residue needs an exactly repeated pole), and left in
-    it puts a zero next to the pole at a distance set by the noise, on either side of the axis
-    when the pole is lightly damped.
+    counts the directions that matter: singular values above :data:`RANK_ROUNDING` of the
+    first and above ``negligible(p)`` (:func:`negligible_direction`: a direction that changes
+    the model by less than the noise at every sample is the fit's noise, and left in it puts a
+    zero next to the pole at a distance set by the noise, on either side of the axis when the
+    pole is lightly damped). A direction above the noise stays: a fit of lower order than the
+    device merges neighbouring poles into one with a residue of rank two (measured: a 4-pole
+    fit of an 8-pole device at 1 % noise, whose second directions, 3-10 % of the first, carry
+    1.3 % of the response; dropping them by a fixed 10 % ratio, as until 2026-12-15, left a
+    realisation 1.7 times the noise off the data).
     """
     if fit.model.e is not None:
         raise ValueError("an improper (s E) device model has no proper realisation here")
@@ -101,7 +105,9 @@ def minimal_realisation(fit: VectorFit) -> StateSpace:
             u, sv, vh = np.linalg.svd(res)
             if sv[0] == 0:
                 continue
-            rank = int(np.sum(sv > RANK_TOL * sv[0]))
+            cut = RANK_ROUNDING * sv[0] if negligible is None else max(
+                RANK_ROUNDING * sv[0], negligible(pole))
+            rank = max(int(np.sum(sv > cut)), 1)
             blocks_a.append(np.full(rank, pole))
             blocks_b.append(sv[:rank, None] * vh[:rank])
             blocks_c.append(u[:, :rank])
@@ -113,9 +119,10 @@ def minimal_realisation(fit: VectorFit) -> StateSpace:
                              np.hstack(blocks_c), d)
 
 
-def msd_model(fit: VectorFit, f1_hz: float) -> StateSpace:
-    """The MSD model of a real dq-frame fit, ``A Y_dq(s - j w1) A^-1``, minimal."""
-    m = minimal_realisation(fit)
+def msd_model(fit: VectorFit, f1_hz: float, negligible=None) -> StateSpace:
+    """The MSD model of a real dq-frame fit, ``A Y_dq(s - j w1) A^-1``, minimal
+    (:func:`minimal_realisation`)."""
+    m = minimal_realisation(fit, negligible)
     n = m.a.shape[0]
     return StateSpace(m.a + 1j * TWO_PI * f1_hz * np.eye(n), m.b @ A_MSD_INV,
                              A_MSD @ m.c, A_MSD @ m.d @ A_MSD_INV)
@@ -151,44 +158,6 @@ def transmission_zeros(sys: StateSpace) -> np.ndarray:
     return alpha[finite] / beta[finite]
 
 
-def fit_device(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
-               noise_rel: float) -> tuple[VectorFit, VectorFit, bool]:
-    """The device model of the lowest order in :data:`ORDERS` that fits to the noise.
-
-    The order rises until the residual reaches the target, or stops improving: when two
-    consecutive steps each gain less than :data:`PLATEAU_GAIN`, the data hold something no
-    rational model of moderate order follows better (a pure delay, a non-ideal scan), and more
-    poles only fit that. The smallest order within :data:`PLATEAU_GAIN` of the least residual
-    is kept. Returns the accepted fit, a companion fit of the same order from logarithmically
-    spaced starting poles (for the zeros' sensitivity to the fit), and whether the residual
-    reached the target.
-    """
-    s_dq = 1j * TWO_PI * (np.asarray(freq_hz, dtype=float) - f1_hz)
-    h = msd_to_dq(np.asarray(y_msd, dtype=complex))
-    target = max(RESIDUAL_TARGET * noise_rel, RESIDUAL_FLOOR)
-    fits: list[VectorFit] = []
-    stalled = 0
-    for n in ORDERS:
-        if 4 * n + 8 > 2 * h.size:      # no more unknowns than real equations
-            break
-        fits.append(fit_response(s_dq, h, n))
-        if fits[-1].rms_rel <= target:
-            break
-        if len(fits) > 1 and fits[-1].rms_rel > (1.0 - PLATEAU_GAIN) * fits[-2].rms_rel:
-            stalled += 1
-            if stalled == 2:
-                break
-        else:
-            stalled = 0
-    least = min(f.rms_rel for f in fits)
-    best = next(f for f in fits if f.rms_rel <= max(least / (1.0 - PLATEAU_GAIN), target))
-    w_abs = np.abs(s_dq.imag)
-    start = initial_poles(max(float(w_abs.min()), 1e-3), float(w_abs.max()),
-                          max(best.n_poles // 2, 1), spacing="log")
-    companion = fit_response(s_dq, h, best.n_poles, poles=start)
-    return best, companion, bool(best.rms_rel <= target)
-
-
 def grid_admittance_model(grid, freq_hz: np.ndarray, f1_hz: float,
                           noise_rel: float) -> StateSpace:
     """``Z_grid^-1`` in the MSD: exact for a series R-L(-C) grid, else fitted to the grid's
@@ -199,7 +168,9 @@ def grid_admittance_model(grid, freq_hz: np.ndarray, f1_hz: float,
     z = np.asarray(grid.impedance(freq_hz, f1_hz), dtype=complex)
     yg = np.linalg.inv(z)
     fit, _, _ = fit_device(freq_hz, yg, f1_hz, noise_rel)
-    return msd_model(fit, f1_hz)
+    s_dq = 1j * TWO_PI * (np.asarray(freq_hz, dtype=float) - f1_hz)
+    return msd_model(fit, f1_hz, negligible_direction(s_dq, msd_to_dq(yg),
+                                                      max(noise_rel, RESIDUAL_FLOOR)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -235,8 +206,8 @@ class ModelRoute:
     noise_rel : float
         The noise level the fit was judged against.
     converged : bool
-        The fit reached the noise level (``RESIDUAL_TARGET``); otherwise the model is
-        reported but not relied on.
+        The fit reached the noise level (:data:`apsam.model_order.RESIDUAL_TARGET`);
+        otherwise the model is reported but not relied on.
     zeros : tuple of ModelZero
         Every finite zero of D, rightmost first.
     device_poles : ndarray
@@ -253,6 +224,11 @@ class ModelRoute:
         RHP zeros (rad/s) of a fit two poles richer than the accepted one, which fits the
         data as well: what the data do not exclude (:func:`apsam.evidence.beyond_range`
         looks at those past the data's ends).
+    fitted : StateSpace or None
+        The accepted fit itself in the MSD, every residue direction kept: what the data are
+        compared with (:mod:`apsam.misfit`, :func:`apsam.evidence.end_misfit`). ``device``
+        drops the directions below the noise (:func:`minimal_realisation`), each negligible
+        at every sample but together a smooth offset that averaging over many samples sees.
     """
 
     order: int
@@ -266,6 +242,7 @@ class ModelRoute:
     z_at: object
     f1_hz: float = 50.0
     higher_rhp_zeros: tuple[complex, ...] = ()
+    fitted: StateSpace | None = None
 
     def determinant(self, freq_hz: np.ndarray) -> np.ndarray:
         """The model's ``D(jw) = det(I + Z Y)`` at ``freq_hz`` (Hz)."""
@@ -397,11 +374,18 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
     """
     f = np.asarray(freq_hz, dtype=float)
     best, companion, converged = fit_device(f, y_msd, f1_hz, noise_rel)
-    dev = msd_model(best, f1_hz)
+    s_dq = 1j * TWO_PI * (f - f1_hz)
+    h_dq = msd_to_dq(np.asarray(y_msd, dtype=complex))
+    negligible = negligible_direction(s_dq, h_dq, max(noise_rel, RESIDUAL_FLOOR))
+    dev = msd_model(best, f1_hz, negligible)
     grid_y = grid_admittance_model(grid, f, f1_hz, noise_rel)
     far = FAR_FACTOR * max(abs(f[0] - f1_hz), abs(f[-1] - f1_hz)) * TWO_PI
-    zeros = _finite_part(transmission_zeros(dev + grid_y), f1_hz, far)
-    other = _finite_part(transmission_zeros(msd_model(companion, f1_hz) + grid_y), f1_hz, far)
+
+    def zeros_of(device):
+        return _finite_part(transmission_zeros(device + grid_y), f1_hz, far)
+
+    zeros = zeros_of(dev)
+    other = zeros_of(msd_model(companion, f1_hz, negligible))
     exact = getattr(grid, "impedance_at", None)
     if exact is not None:
         def z_at(s):
@@ -410,10 +394,13 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
         def z_at(s):
             return np.linalg.inv(grid_y.transfer(s))
     zeros = zeros[np.argsort(-zeros.real, kind="stable")]
-    s_dq = 1j * TWO_PI * (f - f1_hz)
-    h_dq = msd_to_dq(np.asarray(y_msd, dtype=complex))
-    richer = fit_response(s_dq, h_dq, best.n_poles + 2)
-    higher = _finite_part(transmission_zeros(msd_model(richer, f1_hz) + grid_y), f1_hz, far)
+    # settled on a noisy scan as the accepted fit is; not on exact data, whose two extra
+    # poles have nothing to fit and wander the longer they relocate (an exact 6-state
+    # device: its zero at f1 moved by 8 1/s in a settled 8-pole fit)
+    settle = converged and noise_rel >= WHITE_NOISE_MIN
+    richer = fit_response(s_dq, h_dq, best.n_poles + 2,
+                          max_iterations=SETTLE_ITERATIONS if settle else None)
+    higher = zeros_of(msd_model(richer, f1_hz, negligible))
     unc = _zero_uncertainties(zeros, [other, higher], dev, z_at, max(noise_rel, best.rms_rel),
                               FitCovariance(s_dq, h_dq, best, noise_rel), float(f1_hz))
     lo, hi = float(f[0]), float(f[-1])
@@ -424,4 +411,5 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
                       device_poles=_distinct(np.linalg.eigvals(dev.a)) if dev.a.size
                       else np.zeros(0),
                       band_hz=(lo, hi), device=dev, z_at=z_at, f1_hz=float(f1_hz),
-                      higher_rhp_zeros=tuple(complex(z) for z in higher if z.real > 0))
+                      higher_rhp_zeros=tuple(complex(z) for z in higher if z.real > 0),
+                      fitted=msd_model(best, f1_hz))

@@ -119,6 +119,23 @@ def _pole_block(real_poles: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, 
     return lam, bvec
 
 
+#: The relocation has settled when no pole moves by more than this fraction of its magnitude
+#: in a step (:func:`fit_response`: it stops there, or continues to ``max_iterations`` while
+#: a pole still moves). Noisy data can hold the iteration near a saddle for a while
+#: (measured: a pair split into two real poles, -12300 and -29 1/s, still moving after 20
+#: steps, back to the device's pair by 40; the residual 10 % above the noise until then, its
+#: shape 220 standard deviations from white).
+POLE_TOL = 1e-4
+
+
+def _pole_change(old: np.ndarray, new: np.ndarray) -> float:
+    """Largest distance from a new pole to the nearest old one, relative to its magnitude."""
+    if old.size == 0 or new.size == 0:
+        return 0.0 if old.size == new.size else np.inf
+    d = np.min(np.abs(new[:, None] - old[None, :]), axis=1)
+    return float(np.max(d / np.maximum(np.abs(new), 1e-300)))
+
+
 def initial_poles(w_min: float, w_max: float, n_pairs: int, *,
                   spacing: str = "linear") -> np.ndarray:
     """Starting poles: ``n_pairs`` lightly damped pairs ``-w/100 +- j w`` with ``w`` spread
@@ -230,7 +247,8 @@ class VectorFit:
 
 def fit_response(s: np.ndarray, h: np.ndarray, n_poles: int, *, weight: np.ndarray | None = None,
                  iterations: int = 10, improper: bool = False,
-                 poles: np.ndarray | None = None) -> VectorFit:
+                 poles: np.ndarray | None = None,
+                 max_iterations: int | None = None) -> VectorFit:
     """Fit a real rational model with ``n_poles`` common poles to samples of a real response.
 
     Parameters
@@ -246,6 +264,8 @@ def fit_response(s: np.ndarray, h: np.ndarray, n_poles: int, *, weight: np.ndarr
         Weight per sample (default ``1 / ||h_k||``: a relative fit).
     iterations : int
         Pole-relocation steps.
+    max_iterations : int, optional
+        Continue past ``iterations`` while a pole still moves, up to this many steps.
     improper : bool
         Include the ``s E`` term (a response that grows like ``s``).
     poles : ndarray, optional
@@ -267,8 +287,12 @@ def fit_response(s: np.ndarray, h: np.ndarray, n_poles: int, *, weight: np.ndarr
         poles = initial_poles(max(float(w_abs.min()), 1e-3), float(w_abs.max()),
                               max(n_poles // 2, 1))
     reflected = 0
-    for _ in range(iterations):
-        poles, reflected = _identify_poles(s, flat, weight, poles, improper)
+    for step in range(max(iterations, max_iterations or 0)):
+        new, reflected = _identify_poles(s, flat, weight, poles, improper)
+        moved = _pole_change(poles, new)
+        poles = new
+        if step + 1 >= iterations and moved <= POLE_TOL:
+            break
     real_p, pairs, coef, d, e, fit = _fit_residues(s, flat, weight, poles, improper)
     model = _to_state_space(real_p, pairs, coef, d, e, shape, improper)
     rms = float(np.sqrt(np.sum(np.abs(fit - flat) ** 2) / np.sum(np.abs(flat) ** 2)))

@@ -18,8 +18,11 @@ Rules (each a warning in words when it bites):
 4. A zero of the model at or beyond the data's ends that is not clearly stable leaves the
    verdict unresolved, with the frequency range to measure.
 5. A resolved verdict comes with its critical pole (the local estimate, or the model's
-   rightmost zero in the band where the local one is missing or clearly left of it), or
+   rightmost zero in the band where the local one is missing, clearly left of it, or not
+   significant while the model's is), or
    with the reason why there is none.
+6. Samples that depart from the model beyond their noise (:mod:`apsam.misfit`: a resonance
+   narrower than the sampling that the fit left out) leave the verdict unresolved there.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from . import crossings as cr
 from . import evidence as ev
 from . import idta
 from .determinant import axis_pole_factor
+from .misfit import local_misfit
 from .results import CriticalPole, UnresolvedInterval
 
 TWO_PI = 2.0 * np.pi
@@ -107,10 +111,19 @@ def _local_distance(prep, cp_local, z) -> float:
     return min(abs(cp_local.zero - z.zero), abs(cp_local.mirror(prep.f1) - z.zero))
 
 
+def _significant(cp) -> bool:
+    """Whether a critical-pole estimate's side of the axis is significant
+    (:data:`apsam.evidence.SIGNIFICANCE` uncertainties; no uncertainty: exact data)."""
+    return cp.uncertainty is None or abs(cp.real) > ev.SIGNIFICANCE * cp.uncertainty[0]
+
+
 def _same_zero(prep, cp_local, z) -> bool:
     """Whether the local critical-pole estimate and a model zero are the same zero (or its
-    MSD mirror) within three combined uncertainties, the local one the surer."""
-    if cp_local is None or cp_local.uncertainty is None:
+    MSD mirror) within three combined uncertainties, the local one the surer and itself
+    significant (a local estimate that does not know its own side settles no other's:
+    measured, 4.2 +- 8.1 1/s at the data's end standing in for two model zeros 1900 1/s
+    uncertain, a count of 2 for a stable case)."""
+    if cp_local is None or cp_local.uncertainty is None or not _significant(cp_local):
         return False
     u = np.hypot(cp_local.uncertainty[0], z.uncertainty[0])
     return bool(_local_distance(prep, cp_local, z) <= ev.SIGNIFICANCE * u
@@ -165,6 +178,12 @@ def choose_critical_pole(prep, cp_local, model, notes, *, requested: bool = Fals
         return _model_pole(prep, model, crit)
     if requested:
         return cp_local
+    if not _significant(cp_local) and abs(crit.zero.real) > ev.SIGNIFICANCE * \
+            crit.uncertainty[0]:
+        notes.append(f"the local estimate {cp_local.real:.4g} {cp_local.imag:+.5g}j does not "
+                     f"know its side of the axis (+-{cp_local.uncertainty[0]:.2g} 1/s); the "
+                     "critical pole is the global model's rightmost zero in the data band")
+        return _model_pole(prep, model, crit)
     u_local = cp_local.uncertainty[0] if cp_local.uncertainty is not None else 0.0
     u_both = np.hypot(u_local, crit.uncertainty[0])
     if crit.zero.real > cp_local.real + ev.SIGNIFICANCE * u_both:
@@ -202,6 +221,8 @@ def decide(prep, form: str, path, model, cp_local, gnc_disagrees: bool,
     resolved = resolved and ok
     count = _hybrid_correction(prep, form, model, suspects, path.count, notes)
     ok = _check_range(prep, path, model, notes, unresolved)
+    resolved = resolved and ok
+    ok = _check_misfit(prep, model, notes, unresolved)
     resolved = resolved and ok
     model_count, agrees, ok = _compare_counts(prep, model, cp_local, count, notes)
     resolved = resolved and ok
@@ -274,6 +295,20 @@ def _check_range(prep, path, model, notes: list[str],
         if model is None or not model.converged:
             ok = False
     return ok
+
+
+def _check_misfit(prep, model, notes: list[str],
+                  unresolved: list[UnresolvedInterval]) -> bool:
+    """Rule 6: False (each interval flagged and noted) where the samples depart from the
+    model beyond their noise (:func:`apsam.misfit.local_misfit`): a feature the model left
+    out, which the count cannot vouch for."""
+    if model is None:
+        return True
+    found = local_misfit(model, prep.f, prep.y.matrix)
+    for s in found:
+        unresolved.append(UnresolvedInterval(float(s.fmin_hz), float(s.fmax_hz), s.text))
+        notes.append(s.text)
+    return not found
 
 
 def _compare_counts(prep, model, cp_local, count, notes: list[str]):

@@ -7,8 +7,9 @@ beyond the data's range, strongly unstable cases; each on uniform 0.5, 1, 2 Hz p
 exact zeros of D from the interconnection's eigenvalues.
 
 Prints per class and plan: right (resolved, right count), unresolved, WRONG (resolved, wrong
-count: must be 0), and for the resolved cases the worst critical-pole error; then the
-acceptance lines of the issue:
+count: must be 0), and for the resolved cases the worst critical-pole error; then each WRONG
+case (class, index, plan or noise level, counts, critical zero) and the acceptance lines of
+the issue:
 
 * clean 1 Hz, |sigma| >= 0.1, critical zero >= 2 Hz from f1 and from every axis pole:
   resolved fraction (>= 95 %) and pole errors (<= 0.01 1/s, 0.2 rad/s);
@@ -69,6 +70,7 @@ def run(n: int, classes=sc.CLASSES):
     tally = defaultdict(Counter)
     worst = defaultdict(lambda: [0.0, 0.0])
     accept = defaultdict(list)
+    wrong_cases = []
     t0 = time.perf_counter()
     for name in classes:
         for i, case in enumerate(sc.cases(name, n)):
@@ -78,6 +80,8 @@ def run(n: int, classes=sc.CLASSES):
                 a = assess(case.response(f), grid)
                 o = outcome(a, case)
                 tally[(name, str(kind))][o] += 1
+                if o == "WRONG":
+                    wrong_cases.append((name, i, f"plan {kind}", a.rhp_zeros, case))
                 err = pole_error(a, case)
                 if a.resolved and err is not None:
                     w = worst[(name, str(kind))]
@@ -96,6 +100,8 @@ def run(n: int, classes=sc.CLASSES):
                 a = assess(noisy, grid)
                 o = outcome(a, case)
                 tally[(name, f"1 Hz noise {rel:g}")][o] += 1
+                if o == "WRONG":
+                    wrong_cases.append((name, i, f"1 Hz noise {rel:g}", a.rhp_zeros, case))
                 if rel == 3e-3 and abs(case.critical.real) >= 0.5 and in_domain(case):
                     cp = a.critical_pole
                     within = None
@@ -104,12 +110,12 @@ def run(n: int, classes=sc.CLASSES):
                         within = err[0] <= 3 * cp.uncertainty[0] and err[1] <= \
                             3 * cp.uncertainty[1]
                     accept["noise"].append((o, within))
-    return tally, worst, accept, time.perf_counter() - t0
+    return tally, worst, accept, wrong_cases, time.perf_counter() - t0
 
 
 def main(n: int = 20, classes=sc.CLASSES) -> int:
     warnings.simplefilter("ignore")
-    tally, worst, accept, wall = run(n, classes)
+    tally, worst, accept, wrong_cases, wall = run(n, classes)
     wrong = 0
     for key in sorted(tally, key=str):
         c = tally[key]
@@ -121,6 +127,10 @@ def main(n: int = 20, classes=sc.CLASSES) -> int:
     clean = accept["clean"]
     ok = [e for o, e in clean if o == "right"]
     print(f"\nconfident wrong verdicts: {wrong}")
+    for name, i, where, count, case in wrong_cases:
+        z = case.critical
+        print(f"  {name} case {i}, {where}: counted {count}, truth {case.truth}; critical "
+              f"zero {z.real:.4g} {z.imag:+.6g}j ({z.imag / (2 * np.pi):.3f} Hz)")
     if clean:
         e_re = max((e[0] for e in ok if e), default=float("nan"))
         e_im = max((e[1] for e in ok if e), default=float("nan"))

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from apsam import evidence as ev
+from apsam import model_order as mo
 from apsam import synthetic as sy
 from apsam import synthetic_cases as sc
 from apsam.assess import assess, prepare
@@ -308,18 +309,25 @@ def _route(case, rel, seed, span=1000.0):
         return y, est, model_route(y.freq_hz, y.matrix, 50.0, SeriesRLC(sc.R_OHM, sc.L_H), est)
 
 
-def test_ends_the_model_misfits_are_a_blind_spot_and_ends_it_fits_are_not():
-    """At 1 % undeclared noise the accepted fit of a class-beyond case can leave the resonance
-    past the end out altogether (no zero past the end, none in the richer fit: a resolved
-    stable verdict, 2 of 8 in the acceptance run); its misfit of the last samples is what
-    shows it (:func:`apsam.evidence.end_misfit`). Cases of the other classes at the same noise,
-    whose ends have settled, are not flagged, nor exact data."""
+def test_ends_the_model_misfits_are_a_blind_spot_and_ends_it_fits_are_not(monkeypatch):
+    """A resonance past the end of the data bends the last samples; a model that left it out
+    misfits them systematically (:func:`apsam.evidence.end_misfit`). Until 2026-12-15 the
+    accepted fit of these two class-beyond cases at 1 % undeclared noise did leave it out (a
+    resolved stable verdict before the check); the fit's order now rises until its residual is
+    white, and the 6- and 8-pole fits place the pair past the end, so the verdict is
+    unresolved by the zero itself. The check stays for the fit that misses it, here the
+    4-pole fit of before (the orders limited to 4). Cases of the other classes at the same
+    noise, whose ends have settled, are not flagged, nor exact data."""
     for i in (2, 7):
         case = sc.cases("beyond", i + 1)[i]
-        y, est, mr = _route(case, 1e-2, 5)
-        assert ev.end_misfit(mr, y.freq_hz, y.matrix, est), i
+        y, est, _ = _route(case, 1e-2, 5)
         a = quiet_assess(y, SeriesRLC(sc.R_OHM, sc.L_H))
         assert not a.resolved and any("extend the scan" in w for w in a.warnings)
+        with monkeypatch.context() as m:
+            m.setattr(mo, "ORDERS", (4,))
+            _, _, low = _route(case, 1e-2, 5)
+        assert low.order == 4
+        assert ev.end_misfit(low, y.freq_hz, y.matrix, est), i
     for name, i in (("seed-sim", 0), ("seed-sim", 1), ("near-f1", 0), ("strong", 3)):
         case = sc.cases(name, i + 1)[i]
         y, est, mr = _route(case, 1e-2, 5)
@@ -352,3 +360,16 @@ def test_a_resonance_past_the_end_is_unresolved_even_when_its_zero_looks_signifi
     assert not a.resolved and any("extend the scan" in w for w in a.warnings), a.warnings
     b = quiet_assess(noisy(case.response(_uniform(2000.0)), 3e-3, 1), grid)
     assert b.resolved and b.rhp_zeros == case.truth == 2, b.warnings
+
+
+def test_the_hybrid_path_inserts_each_point_once_where_suspect_intervals_overlap():
+    """Two suspects over the same sample interval (a narrow resonance that is also an
+    ambiguous crossing) used to insert the same model points twice: a path with repeated
+    frequencies, on which the cubic side test divided by zero. The path is strictly
+    increasing and holds the samples unchanged."""
+    f = np.arange(0.0, 10.0)
+    d = np.exp(1j * f)
+    fh, dh = ev.hybrid_path(f, d, [(3.0, 4.0), (3.0, 4.0), (3.5, 5.0)], lambda x: np.exp(1j * x),
+                            lambda a, b: 0.05)
+    assert np.all(np.diff(fh) > 0)
+    np.testing.assert_array_equal(dh[np.isin(fh, f)], d)

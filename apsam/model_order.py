@@ -1,0 +1,165 @@
+"""The order of the global model: the fewest poles that fit the scan to its noise, with a
+white residual.
+
+The number of poles rises through :data:`ORDERS` until the fit residual is within
+:data:`RESIDUAL_TARGET` times the scan's noise level (declared or estimated,
+:mod:`apsam.noise`), and on a noisy scan until the residual is also white
+(:func:`residual_structure`): a model that fits the data to their noise and no further
+(:func:`fit_device`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .msd import msd_to_dq
+from .vector_fit import VectorFit, fit_response, initial_poles
+
+#: Pole counts tried, in order.
+ORDERS = (2, 4, 6, 8, 10, 12, 16, 20, 24, 32, 40)
+
+#: An order step that lowers the residual by less than this fraction does not count as a gain.
+PLATEAU_GAIN = 0.2
+
+#: The fit is accepted when its relative residual is at most this many times the noise.
+RESIDUAL_TARGET = 1.5
+
+#: Samples per window of :func:`residual_structure`, and the structure (standard deviations
+#: from white) a noisy scan's fit may leave (:func:`fit_device`).
+WHITE_WINDOW = 8
+WHITE_Z = 5.0
+
+#: Relocation steps allowed to a fit at target whose residual is structured (its poles may
+#: not have settled; :func:`fit_device`).
+SETTLE_ITERATIONS = 50
+
+#: A further order is only worth it while it divides the structure by more than this
+#: (:func:`fit_device`).
+STRUCTURE_GAIN = 0.5
+
+#: Below this noise level a fit's residual is not tested for whiteness (:func:`fit_device`).
+WHITE_NOISE_MIN = 1e-5
+
+#: Residual accepted whatever the noise estimate (below it, exact data are fitted to rounding
+#: of the fit's own linear algebra).
+RESIDUAL_FLOOR = 1e-8
+
+TWO_PI = 2.0 * np.pi
+
+
+def all_poles(fit: VectorFit) -> np.ndarray:
+    """The poles of a fit with the conjugates of its pairs (a start for :func:`fit_response`)."""
+    pairs = fit.poles[fit.poles.imag != 0]
+    return np.concatenate([fit.poles, np.conj(pairs)])
+
+
+def residual_structure(s_dq: np.ndarray, h_dq: np.ndarray, fit: VectorFit) -> float:
+    """How far a fit's residual is from white, in standard deviations (0: white).
+
+    The relative residual ``(H_k - H_fit,k) / ||H_k||`` of each entry is cut into windows of
+    ``W =`` :data:`WHITE_WINDOW` neighbouring samples. Per window and entry, the mean's
+    energy ``W |mean|^2`` over the scatter about the mean ``sum |r - mean|^2 / (W - 1)`` is
+    F(2, 2W - 2) distributed for white noise whatever its local level (a relative noise is
+    heteroscedastic: an entry's share of ``||H||`` varies along the scan), while a misfit of
+    the model's shape keeps the mean and raises the ratio. The statistic is the ratios' sum
+    less its mean, over its standard deviation.
+    """
+    k = s_dq.size
+    norms = np.maximum(np.linalg.norm(h_dq.reshape(k, -1), axis=1), 1e-300)
+    r = (h_dq - fit.model.transfer(s_dq)).reshape(k, -1) / norms[:, None]
+    w = WHITE_WINDOW
+    n_win = k // w
+    if n_win == 0:
+        return 0.0
+    win = r[:n_win * w].reshape(n_win, w, -1)
+    mean = win.mean(axis=1)
+    scatter = np.sum(np.abs(win - mean[:, None]) ** 2, axis=1) / (w - 1)
+    ok = scatter > 0
+    if not np.any(ok):
+        return 0.0
+    ratio = w * np.abs(mean[ok]) ** 2 / scatter[ok]
+    d2 = 2.0 * (w - 1)           # F(2, d2): mean d2 / (d2 - 2), variance below
+    f_mean = d2 / (d2 - 2.0)
+    f_var = 2.0 * d2 ** 2 * d2 / (2.0 * (d2 - 2.0) ** 2 * (d2 - 4.0))
+    return float((np.sum(ratio) - ratio.size * f_mean) / np.sqrt(ratio.size * f_var))
+
+
+def fit_device(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
+               noise_rel: float) -> tuple[VectorFit, VectorFit, bool]:
+    """The device model of the lowest order in :data:`ORDERS` that fits to the noise.
+
+    The order rises until the residual reaches the target, or stops improving: when two
+    consecutive steps each gain less than :data:`PLATEAU_GAIN`, the data hold something no
+    rational model of moderate order follows better (a pure delay, a non-ideal scan), and more
+    poles only fit that. The smallest order within :data:`PLATEAU_GAIN` of the least residual
+    is kept.
+
+    At the target, a noisy scan's fit must also leave a white residual
+    (:func:`residual_structure` at most :data:`WHITE_Z`): the target allows 1.5 times the
+    noise, and an order that low can leave a resonance's shape in the residual, spread over
+    the band (measured: a seed-like case, 0.3 % noise, accepted at 4 poles with the residual
+    1.3 times the noise and 144 standard deviations from white; its ends misfitted by 6-20, so
+    the verdict was unresolved; at 6 poles, 12). The order rises while each step divides the
+    structure by more than :data:`STRUCTURE_GAIN`, and the last order with such a gain is kept:
+    what more poles leave is a feature vector fitting does not place (a resonance beside the
+    gap at f1, 15-19 from 6 to 10 poles), which more poles only fit with spurious ones.
+    Below :data:`WHITE_NOISE_MIN` (exact data) the residual is the fit's rounding, not noise,
+    and is not tested.
+
+    Returns the accepted fit, a companion fit of the same order from logarithmically spaced
+    starting poles (for the zeros' sensitivity to the fit), and whether the residual reached
+    the target.
+    """
+    s_dq = 1j * TWO_PI * (np.asarray(freq_hz, dtype=float) - f1_hz)
+    h = msd_to_dq(np.asarray(y_msd, dtype=complex))
+    target = max(RESIDUAL_TARGET * noise_rel, RESIDUAL_FLOOR)
+    fits: list[VectorFit] = []
+    structure: dict[int, float] = {}   # fit index -> residual_structure, for fits at target
+    stalled = 0
+    for n in ORDERS:
+        if 4 * n + 8 > 2 * h.size:      # no more unknowns than real equations
+            break
+        fits.append(fit_response(s_dq, h, n))
+        if fits[-1].rms_rel <= target:
+            if noise_rel < WHITE_NOISE_MIN:
+                break
+            z_now = residual_structure(s_dq, h, fits[-1])
+            if z_now > WHITE_Z:
+                # the relocation may not have settled (a saddle of noisy data): go on from
+                # where it stopped before blaming the order
+                more = fit_response(s_dq, h, n, max_iterations=SETTLE_ITERATIONS,
+                                    poles=all_poles(fits[-1]))
+                z_more = residual_structure(s_dq, h, more)
+                if z_more < z_now and more.rms_rel <= target:
+                    fits[-1], z_now = more, z_more
+            structure[len(fits) - 1] = z_now
+            z = list(structure.values())
+            if z[-1] <= WHITE_Z or (len(z) >= 2 and z[-1] > STRUCTURE_GAIN * z[-2]):
+                break
+            continue
+        if len(fits) > 1 and fits[-1].rms_rel > (1.0 - PLATEAU_GAIN) * fits[-2].rms_rel:
+            stalled += 1
+            if stalled == 2:
+                break
+        else:
+            stalled = 0
+    if structure:
+        # the first order at target that is white, or after which the structure no longer
+        # halves (the last order with a large gain)
+        at_target = list(structure.items())
+        best = fits[at_target[-1][0]]
+        if len(at_target) >= 2 and at_target[-1][1] > WHITE_Z:
+            best = fits[at_target[-2][0]]
+    else:
+        least = min(f.rms_rel for f in fits)
+        best = next(f for f in fits if f.rms_rel <= max(least / (1.0 - PLATEAU_GAIN), target))
+    w_abs = np.abs(s_dq.imag)
+    start = initial_poles(max(float(w_abs.min()), 1e-3), float(w_abs.max()),
+                          max(best.n_poles // 2, 1), spacing="log")
+    converged = bool(best.rms_rel <= target)
+    # the companion from its own start settles like the accepted fit (an unsettled
+    # companion's zeros differ by its stage of the iteration, not by what the data allow);
+    # not for a scan no model of moderate order follows, where the poles never settle
+    companion = fit_response(s_dq, h, best.n_poles, poles=start,
+                             max_iterations=SETTLE_ITERATIONS if converged else None)
+    return best, companion, converged
