@@ -28,7 +28,8 @@ What a departure can hide. A mode of residue ``r`` at ``p`` between samples turn
 the pole departs from the model by ``|delta| / Delta`` of D, and ``Delta`` is at most half
 the local spacing (``pi df`` rad/s) for the nearer sample. So a departure ``|D_k - D_model,k|
 / |D_model,k|`` bounds how far right of its pole, ``delta``, the hidden zero can be
-(:func:`hidden_reach`). A significant departure that cannot move a zero more than
+(:func:`hidden_reach`, at the sample of a window that departs most). A significant
+departure that cannot move a zero more than
 :data:`REACH_FLOOR` (0.01 1/s, a growth time constant of 100 s and more: below what any scan
 resolves, and below every margin the project reports) is not flagged. Measured: Z-tool's
 PSCAD scan, whose 6- to 12-pole fits depart from the samples next to f1 by up to 760 times
@@ -170,7 +171,9 @@ def local_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray) -> l
         counts = np.convolve(pair_n, kernel, "valid")
         limit = scipy.stats.gamma.isf(FALSE_ALARM / sums.size, k * counts, scale=1.0 / k)
         for j in np.flatnonzero(sums > limit):
-            if np.max(pair_reach[j:j + m]) > REACH_FLOOR:
+            # the reach where the window departs most: a hidden mode bends its nearest
+            # samples most, and a significant departure elsewhere says nothing of its reach
+            if pair_reach[j + int(np.argmax(pair_e[j:j + m]))] > REACH_FLOOR:
                 flagged[j:j + m] = True
     return _intervals(f, upper[flagged], mirror, model.f1_hz, reach)
 
