@@ -21,8 +21,10 @@ Rules (each a warning in words when it bites):
    rightmost zero in the band where the local one is missing, clearly left of it, or not
    significant while the model's is), or
    with the reason why there is none.
-6. Samples that depart from the model beyond their noise (:mod:`apsam.misfit`: a resonance
-   narrower than the sampling that the fit left out) leave the verdict unresolved there.
+6. Samples that depart from the model beyond their noise, by enough to hide a zero of D
+   more than :data:`apsam.misfit.REACH_FLOOR` right of its pole (:mod:`apsam.misfit`: a
+   resonance narrower than the sampling that the fit left out), leave the verdict unresolved
+   there.
 """
 
 from __future__ import annotations
