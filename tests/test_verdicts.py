@@ -172,8 +172,26 @@ def test_undeclared_noise_is_estimated_and_decides_most_strong_margins():
 
 
 def test_one_percent_undeclared_noise_is_never_confidently_wrong():
-    class_outcomes("seed-sim", 2, 1.0, rel=1e-2)
-    class_outcomes("near-f1", 2, 1.0, rel=1e-2)
+    res = class_outcomes("seed-sim", 2, 1.0, rel=1e-2) + class_outcomes("near-f1", 2, 1.0,
+                                                                        rel=1e-2)
+    assert sum(a.resolved for _, a in res) >= 2     # measured 2/2 seed-sim, 0/2 near-f1
+
+
+@pytest.mark.parametrize("name", ["seed-sim", "seed-hil"])
+def test_the_seed_regimes_are_decided_at_undeclared_noise(name):
+    """The seed's own regimes at 0.3 % undeclared noise (sigma +-0.1 to +-0.3 near 55 Hz; -0.26
+    at 2-6 Hz beside the series capacitor): the acceptance run resolves 20 of 20 of each
+    (11 and 13 before the order followed the residual's whiteness); here at least 3 of 4,
+    each right (class_outcomes) with the true zero within 3 reported uncertainties."""
+    res = class_outcomes(name, 4, 1.0, rel=3e-3)
+    assert sum(a.resolved for _, a in res) >= 3     # measured 4/4 each
+    for case, a in res:
+        if a.resolved:
+            cp = a.critical_pole
+            mirror = complex(case.critical.real, 200 * np.pi - case.critical.imag)
+            err = min(abs(cp.zero - case.critical), abs(cp.zero - mirror))
+            assert abs(cp.real - case.critical.real) <= 3 * cp.uncertainty[0]
+            assert err <= 3 * np.hypot(*cp.uncertainty)
 
 
 def test_an_unstable_device_is_a_violated_assumption_not_a_negative_count():
