@@ -260,7 +260,15 @@ class ModelRoute:
         a pole of the device model (:meth:`is_doublet`) is the device's own mode,
         which the grid hardly moves (and whose damping the fit places poorly), not the mode
         of the interaction the criterion is about."""
-        best = next((z for z in self.zeros if z.in_band and not self.is_doublet(z)), None)
+        return self.rightmost_zero(doublets=False)
+
+    def rightmost_zero(self, *, doublets: bool) -> ModelZero | None:
+        """The rightmost zero in the data band (the member of its MSD mirror pair above f1);
+        with ``doublets``, a stable doublet counts when its side of the axis is significant
+        (three of its uncertainties)."""
+        best = next((z for z in self.zeros if z.in_band and (
+            not self.is_doublet(z) or (doublets and abs(z.zero.real) > 3.0 * z.uncertainty[0]))),
+            None)
         if best is None:
             return None
         # a real device's zeros come in MSD mirror pairs sigma + j w, sigma + j(2 w1 - w):

@@ -175,6 +175,11 @@ def choose_critical_pole(prep, cp_local, model, notes, *, requested: bool = Fals
     if crit is None or not np.isfinite(crit.uncertainty[0]):
         return cp_local
     if cp_local is None:
+        # no local estimate to say which zero the interaction moved: the rightmost zero the
+        # model places surely, a doublet too (measured: an exact case whose critical zero,
+        # -0.3 1/s at 52 Hz, sits beside a device pole; without it the "critical pole" was
+        # the next zero, -2018 1/s)
+        crit = model.rightmost_zero(doublets=True) or crit
         notes.append("the local critical-pole estimate found no valid root; the critical pole "
                      "is the global model's rightmost zero in the data band")
         return _model_pole(prep, model, crit)

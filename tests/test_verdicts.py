@@ -391,3 +391,17 @@ def test_the_hybrid_path_inserts_each_point_once_where_suspect_intervals_overlap
                             lambda a, b: 0.05)
     assert np.all(np.diff(fh) > 0)
     np.testing.assert_array_equal(dh[np.isin(fh, f)], d)
+
+
+def test_without_a_local_estimate_the_critical_pole_is_the_rightmost_sure_zero_doublet_or_not():
+    """Class near-f1, case 28 (the acceptance run at N = 40), exact data at 1 Hz: the critical
+    zero -0.3 1/s at 52.03 Hz sits beside a device pole, so the model's rightmost non-doublet
+    zero is -2018 1/s, and the local estimate finds no root. The critical pole is the
+    rightmost zero the model places surely: within 0.01 1/s and 0.2 rad/s of the exact one."""
+    case = sc.cases("near-f1", 29)[28]
+    a = quiet_assess(case.response(sc.plan(1.0, case.c_f)), SeriesRLC(sc.R_OHM, sc.L_H))
+    assert a.resolved and a.rhp_zeros == case.truth == 0
+    cp = a.critical_pole
+    mirror = complex(case.critical.real, 200 * np.pi - case.critical.imag)
+    assert abs(cp.real - case.critical.real) <= 0.01
+    assert min(abs(cp.imag - case.critical.imag), abs(cp.imag - mirror.imag)) <= 0.2
