@@ -119,6 +119,17 @@ def model_admittance(model: ModelRoute, freq_hz: np.ndarray) -> np.ndarray:
     return fit.transfer(1j * TWO_PI * np.asarray(freq_hz, dtype=float))
 
 
+def relative_residual(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray,
+                      y_model: np.ndarray | None = None) -> np.ndarray:
+    """``(Y_k - Y_model,k) / ||Y_k||`` per sample, entries flattened: shape ``(n, 4)``;
+    ``y_model`` the model's admittance at ``freq_hz`` (:func:`model_admittance`) when already
+    at hand."""
+    f = np.asarray(freq_hz, dtype=float)
+    y = np.asarray(y_msd, dtype=complex).reshape(f.size, -1)
+    ym = model_admittance(model, f) if y_model is None else np.asarray(y_model)
+    return (y - ym.reshape(f.size, -1)) / np.maximum(np.linalg.norm(y, axis=1), 1e-300)[:, None]
+
+
 def hybrid_path(freq_hz: np.ndarray, d: np.ndarray, intervals, d_model, fine_step_hz
                 ) -> tuple[np.ndarray, np.ndarray]:
     """The sampled path with the model's D inserted in the given intervals.
@@ -297,11 +308,9 @@ def end_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray,
     other class between -3.3 and +1.
     """
     f = np.asarray(freq_hz, dtype=float)
-    y = np.asarray(y_msd, dtype=complex).reshape(f.size, -1)
-    r = (y - model_admittance(model, f).reshape(f.size, -1)) / np.maximum(
-        np.linalg.norm(y, axis=1), 1e-300)[:, None]
+    r = relative_residual(model, f, y_msd)
     s2 = max(float(np.mean(np.sum(np.abs(r) ** 2, axis=1))), noise_rel ** 2,
-             RESIDUAL_FLOOR ** 2) / y.shape[1]
+             RESIDUAL_FLOOR ** 2) / r.shape[1]
     span = f[-1] - f[0]
     out = []
     for end, idx in ((f[0], np.flatnonzero(f <= f[0] + END_BAND * span)),

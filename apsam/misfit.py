@@ -42,7 +42,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.stats
 
-from .evidence import Suspect, model_admittance
+from .determinant import return_difference_det
+from .evidence import Suspect, model_admittance, relative_residual
 from .model_route import ModelRoute
 
 #: Window lengths, in dq-frame frequencies (each with its mirror sample).
@@ -72,12 +73,12 @@ def _mirror_index(f: np.ndarray, f1_hz: float) -> np.ndarray:
     return np.where(np.abs(f[best] - target) <= tol, best, -1)
 
 
-def residual_energy(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray) -> np.ndarray:
-    """``e_k = ||Y_k - Y_model,k||^2 / ||Y_k||^2`` per sample (module docstring)."""
-    f = np.asarray(freq_hz, dtype=float)
-    y = np.asarray(y_msd, dtype=complex).reshape(f.size, -1)
-    r = y - model_admittance(model, f).reshape(f.size, -1)
-    return np.sum(np.abs(r) ** 2, axis=1) / np.maximum(np.sum(np.abs(y) ** 2, axis=1), 1e-300)
+def residual_energy(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray,
+                    y_model: np.ndarray | None = None) -> np.ndarray:
+    """``e_k = ||Y_k - Y_model,k||^2 / ||Y_k||^2`` per sample (module docstring); ``y_model``
+    the model's admittance at ``freq_hz`` when already at hand."""
+    r = relative_residual(model, freq_hz, y_msd, y_model)
+    return np.sum(np.abs(r) ** 2, axis=1)
 
 
 def noise_shape(e: np.ndarray) -> tuple[float, float]:
@@ -110,22 +111,20 @@ def noise_shape(e: np.ndarray) -> tuple[float, float]:
     return float(q50 / scipy.stats.gamma.median(k, scale=1.0 / k)), float(k)
 
 
-def hidden_reach(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray) -> np.ndarray:
+def hidden_reach(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray,
+                 y_model: np.ndarray | None = None) -> np.ndarray:
     """Per sample, how far right of its pole (1/s) a zero of D could sit in a doublet that the
     sample's departure from the model would show (module docstring): ``|D_k - D_model,k| /
-    |D_model,k|`` times half the local sample spacing (rad/s)."""
+    |D_model,k|`` times half the local sample spacing (rad/s). ``y_model`` as for
+    :func:`residual_energy`."""
     f = np.asarray(freq_hz, dtype=float)
-    s = 1j * TWO_PI * f
-    z = model.z_at(s)
-    eye = np.eye(2)[None]
-    d_data = _det(eye + z @ np.asarray(y_msd, dtype=complex))
-    d_model = _det(eye + z @ model_admittance(model, f))
+    z = model.z_at(1j * TWO_PI * f)
+    if y_model is None:
+        y_model = model_admittance(model, f)
+    d_data = return_difference_det(z, np.asarray(y_msd, dtype=complex))
+    d_model = return_difference_det(z, y_model)
     spacing = np.gradient(f) if f.size > 1 else np.ones(1)
     return np.abs(d_data - d_model) / np.maximum(np.abs(d_model), 1e-300) * np.pi * spacing
-
-
-def _det(m: np.ndarray) -> np.ndarray:
-    return m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
 
 
 def local_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray) -> list[Suspect]:
@@ -146,10 +145,11 @@ def local_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray) -> l
         Kind ``"misfit"``, one per run of flagged windows, with its mirror interval named.
     """
     f = np.asarray(freq_hz, dtype=float)
-    e = residual_energy(model, f, y_msd)
+    y_model = model_admittance(model, f)
+    e = residual_energy(model, f, y_msd, y_model)
     s2, k = noise_shape(e)
     s2 = max(s2, MISFIT_FLOOR ** 2)
-    reach = hidden_reach(model, f, y_msd)
+    reach = hidden_reach(model, f, y_msd, y_model)
     mirror = _mirror_index(f, model.f1_hz)
     # one entry per dq-frame frequency: the samples at and above f1 with their mirrors, and
     # the samples below f1 that have none

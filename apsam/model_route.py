@@ -44,7 +44,7 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
-from .determinant import d_noise_std
+from .determinant import d_noise_std, return_difference_det
 from .fit_covariance import FitCovariance
 from .model_order import RESIDUAL_FLOOR, SETTLE_ITERATIONS, WHITE_NOISE_MIN, fit_device
 from .msd import A_MSD, A_MSD_INV, msd_to_dq
@@ -247,8 +247,7 @@ class ModelRoute:
     def determinant(self, freq_hz: np.ndarray) -> np.ndarray:
         """The model's ``D(jw) = det(I + Z Y)`` at ``freq_hz`` (Hz)."""
         s = 1j * TWO_PI * np.asarray(freq_hz, dtype=float)
-        m = np.eye(2)[None] + self.z_at(s) @ self.device.transfer(s)
-        return m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+        return return_difference_det(self.z_at(s), self.device.transfer(s))
 
     @property
     def rhp_zeros(self) -> int:
@@ -335,10 +334,8 @@ def _zero_uncertainties(zeros, others, dev, z_at, level, cov, f1_hz):
 
 
 def _det_at(dev: StateSpace, z_at, s: complex) -> complex:
-    y = dev.transfer(np.array([s]))[0]
-    z = z_at(np.array([s]))[0]
-    m = np.eye(2) + z @ y
-    return complex(m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0])
+    at = np.array([s])
+    return complex(return_difference_det(z_at(at), dev.transfer(at))[0])
 
 
 def _finite_part(zeros: np.ndarray, f1_hz: float, far: float) -> np.ndarray:
