@@ -263,11 +263,15 @@ class ModelRoute:
 
     def rightmost_zero(self, *, doublets: bool) -> ModelZero | None:
         """The rightmost zero in the data band (the member of its MSD mirror pair above f1);
-        with ``doublets``, a stable doublet counts when its side of the axis is significant
-        (three of its uncertainties)."""
+        with ``doublets``, a stable doublet counts when the fit reached its noise target and
+        the doublet's side of the axis is significant (three of its uncertainties). A fit short
+        of its target places its lightly damped poles and their doublets poorly (Z-tool's scan
+        at 0 %: a pair -0.206 beside a fitted pole -0.192 at 53.6 Hz that the linearised VSC
+        model does not have; its rightmost mode is -15.1 at 53.9 Hz)."""
+        sure_doublets = doublets and self.converged
         best = next((z for z in self.zeros if z.in_band and (
-            not self.is_doublet(z) or (doublets and abs(z.zero.real) > 3.0 * z.uncertainty[0]))),
-            None)
+            not self.is_doublet(z) or (sure_doublets
+                                       and abs(z.zero.real) > 3.0 * z.uncertainty[0]))), None)
         if best is None:
             return None
         # a real device's zeros come in MSD mirror pairs sigma + j w, sigma + j(2 w1 - w):

@@ -222,6 +222,13 @@ def test_ztool_screening_all_levels_right_resolved_and_with_a_pole():
         assert a.resolved, (level["compensation"], a.warnings)
         assert a.stable == (level["expected"] == "stable"), level["compensation"]
         assert a.critical_pole is not None
+        if level["compensation"] == 0.0:
+            # no local estimate here: the model's rightmost sure zero, not the doublet beside a
+            # lightly damped pole of the fit (-0.206 at 53.6 Hz, reported for a while); the
+            # linearised VSC model (apsam linearize --scenario vsc-2l-scr2 --set
+            # grid.compensation=0), which matches this scan to 1.4 %, has -15.13 at 53.87 Hz
+            assert abs(a.critical_pole.real + 15.13) <= 1.0
+            assert abs(a.critical_pole.freq_hz - 53.87) <= 0.5
         if level["compensation"] >= 0.5:
             assert a.rhp_zeros == 2
             # Z-tool's EMT shows the oscillation near 43 Hz in the dq frame
