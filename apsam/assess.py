@@ -8,7 +8,8 @@ data's ends from the global model where the admittance grows, :mod:`apsam.windin
 the
 global model (:mod:`apsam.model.route`), the GNC cross-check and the local critical-pole
 estimate, and reconciles them (:func:`apsam.verdict.rules.decide`). In the impedance form the
-count is corrected by the RHP zeros of ``det Y_DFIG`` (:func:`impedance_form_correction`).
+count is corrected by the RHP zeros of ``det Y_DFIG``
+(:func:`apsam.winding.impedance_form.impedance_form_correction`, re-exported here).
 Derivations and measured cases (the choice of ``alpha_p``, the impedance form's correction,
 devices whose admittance grows): ``docs/method/verdict.md``.
 """
@@ -23,24 +24,19 @@ from threadpoolctl import threadpool_limits
 
 from .critical_pole.branch import reported_from_samples, reported_pole
 from .critical_pole.estimate import estimate_critical_pole
-from .determinant import (
-    FORMS,
-    adj2,
-    axis_pole_factor,
-    d_noise_std,
-    det2,
-    determinant_from_matrices,
-)
+from .determinant import FORMS, axis_pole_factor, d_noise_std, determinant_from_matrices
 from .errors import InputError
 from .gnc import gnc_details
 from .model.route import ModelRoute, model_route
-from .noise import estimate_noise_rel
-from .response import FREQ_ATOL_HZ, FrequencyResponse, invert_matrix
+from .noise import d_noise_per_point, estimate_noise_rel, per_point_summary, reference_level
+from .response import FREQ_ATOL_HZ, FrequencyResponse
 from .results import Assessment, CriticalPole, UnresolvedInterval
 from .verdict.rules import decide, path_count
 from .winding import closure as ends
 from .winding import crossings as cr
 from .winding import idta
+from .winding.impedance_form import _impedance_count
+from .winding.impedance_form import impedance_form_correction as impedance_form_correction
 
 #: Fewest samples an assessment accepts: the crossings, the end slopes (outer 20 % of each
 #: end) and the interpolation checks need a handful on each side of f1.
@@ -63,74 +59,6 @@ def axis_pole_alphas(freq_hz: np.ndarray, poles_hz) -> tuple[float, ...]:
         gap = f[i] - f[i - 1] if 0 < i < f.size else med
         out.append(2.0 * np.pi * max(ALPHA_MIN_HZ, ALPHA_GAPS * max(gap, med)))
     return tuple(out)
-
-
-def _det_winding(freq_hz, d, f1_hz, noise):
-    """Clockwise turns of a sampled determinant's closed curve (as for D), or a reason."""
-    f_ref, d_ref = cr.refine_path(freq_hz, d)
-    _, types, _, _ = cr.locate_crossings(f_ref, d_ref)
-    if np.any(d == 0) or (types == 0).any() or idta.level_skips(types).size:
-        return None, "it passes through the origin"
-    amb = cr.ambiguous_intervals(freq_hz, d, noise)
-    if amb:
-        return None, f"it passes the origin ambiguously in [{amb[0].fmin_hz:g}, " \
-                     f"{amb[0].fmax_hz:g}] Hz"
-    w = idta.winding(f_ref, d_ref, types, f1_hz)
-    if not w.converged:
-        return None, f"its ends do not fix the closure (slopes {w.slopes[0]:.2f}, " \
-                     f"{w.slopes[1]:.2f})"
-    return int(w.rhp_zeros), ""
-
-
-def impedance_form_correction(freq_hz: np.ndarray, z_grid: np.ndarray, y_dfig: np.ndarray,
-                              f1_hz: float, noise_rel: float = 0.0):
-    """RHP zeros of D for the impedance form: the winding of ``D_imp det Y_DFIG``.
-
-    ``D_imp = det(I + Z_DFIG Y_grid)`` winds ``Z - P`` times, ``P`` the RHP zeros of
-    ``det Y_DFIG`` (module docstring). Adding ``P``, the winding of ``det Y_DFIG`` on the same
-    contour, is adding phases step by step, i.e. taking the winding of the product
-    ``D_imp det Y_DFIG = det(Y_DFIG + Y_grid)`` on one path. That is what is computed: the
-    product is smooth where a zero of ``det Y_DFIG`` sits close to the axis (the EMT DFIG has
-    one 0.5 1/s right of f1, where no sample can be taken), whereas each factor alone then
-    swings by half a turn in one sample gap and its own path is a guess; the guesses need not
-    cancel. Its closure is :func:`apsam.winding.idta.winding`'s (``Y ~ 1/s`` per entry gives
-    ``det ~ s^-2``, ``k = -2``; the degree is estimated from the data's ends, not assumed).
-    ``det Y_DFIG``'s own winding is given beside it for the report.
-
-    Parameters
-    ----------
-    freq_hz : ndarray, shape (n,)
-        Hz, without the grid's axis poles.
-    z_grid, y_dfig : ndarray, shape (n, 2, 2)
-        Ohm and siemens, MSD.
-    f1_hz : float
-        Fundamental frequency, Hz.
-    noise_rel : float
-        Declared relative noise of every entry of ``Y_DFIG``.
-
-    Returns
-    -------
-    zeros : int or None
-        RHP zeros of D, or None where the data do not settle it.
-    own : int or None
-        Winding of ``det Y_DFIG`` on its own path (None where unclear).
-    why : str
-        Why ``zeros`` is None (empty otherwise).
-    """
-    yy = np.asarray(y_dfig, dtype=complex)
-    m = yy + invert_matrix(np.asarray(z_grid, dtype=complex))
-    prod = det2(m)
-    # first-order std of det(Y + Y_grid) for independent relative noise on each entry of Y:
-    # d det M = tr(adj(M) dY)
-    noise = None
-    if noise_rel > 0:
-        noise = noise_rel * np.sqrt(np.sum(np.abs(np.swapaxes(adj2(m), 1, 2) * yy) ** 2,
-                                           axis=(1, 2)))
-    zeros, why = _det_winding(freq_hz, prod, f1_hz, noise)
-    if zeros is not None and zeros < 0:
-        zeros, why = None, "det(Y_DFIG + Y_grid) winds counter-clockwise: RHP poles"
-    own, _ = _det_winding(freq_hz, det2(yy), f1_hz, None)
-    return zeros, own, ("det(Y_DFIG + Y_grid) = D_imp det Y_DFIG: " + why) if why else ""
 
 
 def _needs_mirror(freq_hz: np.ndarray, f1_hz: float) -> bool:
@@ -251,10 +179,13 @@ class PathReading:
 
 
 def read_path(prep: Prepared, form: str, noise_rel: float,
-              model: ModelRoute | None = None) -> PathReading:
+              model: ModelRoute | None = None,
+              uncertainty: np.ndarray | None = None) -> PathReading:
     """Step 2: the winding of the samples and the seed's IDTA reading (module docstring).
     Where the model route saw the admittance grow at the ends (``model.form_choice``), the
-    closure is the model's (:func:`apsam.winding.closure.model_closure`)."""
+    closure is the model's (:func:`apsam.winding.closure.model_closure`). ``uncertainty``:
+    per-point errors of ``prep.y`` (``(n, 2, 2)``), which set D's noise per sample
+    (:func:`apsam.noise.d_noise_per_point`) in place of ``noise_rel``."""
     f, d, f1 = prep.f, prep.d, prep.f1
     hard: list[str] = []
     notes: list[str] = []
@@ -273,11 +204,16 @@ def read_path(prep: Prepared, form: str, noise_rel: float,
         lo, hi = cross[k - 1].interval, cross[k].interval
         hard.append(f"the crossing sequence skips an axis in [{f[lo]:g}, {f[hi + 1]:g}] Hz "
                     "(level jump of 2): the side of the origin is unknown")
-    noise = noise_rel * d_noise_std(prep.z, prep.y.matrix, form) * np.abs(prep.factor)
-    amb = cr.ambiguous_intervals(f, d, noise if noise_rel > 0 else None)
+    if uncertainty is not None:
+        noise = d_noise_per_point(prep.z, prep.y.matrix, form, uncertainty) * np.abs(
+            prep.factor)
+        amb = cr.ambiguous_intervals(f, d, noise)
+    else:
+        noise = noise_rel * d_noise_std(prep.z, prep.y.matrix, form) * np.abs(prep.factor)
+        amb = cr.ambiguous_intervals(f, d, noise if noise_rel > 0 else None)
     count: int | None = wind.rhp_zeros
     if form == "impedance":
-        count = _impedance_count(prep, count, noise_rel, hard, notes)
+        count = _impedance_count(prep, count, noise_rel, hard, notes, uncertainty)
     if count is not None and count < 0:
         hard.append(ends.counter_clockwise(prep, model, -count, wind, noise_rel))
         count = None
@@ -285,38 +221,14 @@ def read_path(prep: Prepared, form: str, noise_rel: float,
                        closure)
 
 
-def _impedance_count(prep: Prepared, rhp: int, noise_rel: float, hard: list[str],
-                     notes: list[str]) -> int | None:
-    """The impedance form's winding corrected by the RHP poles of Z_DFIG (module docstring)."""
-    zeros, own, why = impedance_form_correction(prep.f, prep.z, prep.y.matrix, prep.f1,
-                                                noise_rel)
-    if zeros is None:
-        hard.append("the impedance form's winding counts the RHP zeros of D minus the RHP "
-                    "poles of Z_DFIG (the RHP zeros of det Y_DFIG), and their number could not "
-                    f"be read from the data ({why}): use the admittance form")
-        return None
-    if zeros != rhp or (own is not None and own != 0):
-        if own == zeros - rhp:
-            notes.append(f"Z_DFIG has {own} RHP pole(s) (det Y_DFIG winds {own} time(s) "
-                         "clockwise around the origin): the impedance form's winding "
-                         f"{rhp} was corrected to {zeros} RHP zero(s) of D")
-        else:
-            own_txt = "unclear" if own is None else f"{own} time(s)"
-            notes.append(f"Z_DFIG has RHP poles: the impedance form's winding {rhp} was "
-                         f"corrected to {zeros} RHP zero(s) of D, the winding of "
-                         "D_imp det Y_DFIG = det(Y_DFIG + Y_grid) on one path; det "
-                         f"Y_DFIG alone winds {own_txt} on its own samples, so the "
-                         "impedance form's own curve (its crossings and IDTA) is wrong "
-                         "where a zero of det Y_DFIG lies close to the axis between "
-                         "samples, which the product cancels")
-    return zeros
-
-
-def run_model_route(prep: Prepared, grid, noise_rel: float) -> tuple[ModelRoute | None, str]:
-    """Step 3: the global model (:mod:`apsam.model.route`), or None with the reason."""
+def run_model_route(prep: Prepared, grid, noise_rel: float,
+                    uncertainty: np.ndarray | None = None) -> tuple[ModelRoute | None, str]:
+    """Step 3: the global model (:mod:`apsam.model.route`), or None with the reason;
+    ``uncertainty`` the per-point errors of ``prep.y`` (weights and targets, there)."""
     try:
         with np.errstate(all="ignore"):
-            return model_route(prep.f, prep.y.matrix, prep.f1, grid, noise_rel), ""
+            return model_route(prep.f, prep.y.matrix, prep.f1, grid, noise_rel,
+                               uncertainty), ""
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         return None, f"the model route failed ({exc})"
 
@@ -352,17 +264,31 @@ def run_gnc(prep: Prepared, count: int | None, wind_converged: bool,
 
 
 def local_critical_pole(prep: Prepared, grid, form: str, estimator, crossings,
-                        noise_rel: float) -> CriticalPole | None:
-    """Step 5: the critical pole from local fits (:mod:`apsam.critical_pole.estimate`)."""
+                        noise_rel: float, per_point: bool = False) -> CriticalPole | None:
+    """Step 5: the critical pole from local fits (:mod:`apsam.critical_pole.estimate`);
+    ``per_point``: its uncertainty from ``prep.y``'s per-point errors."""
     with _warnings.catch_warnings():
         _warnings.simplefilter("ignore", RuntimeWarning)
         kw = {} if estimator is None else {"estimator": estimator}
+        if per_point:
+            kw["per_point"] = True
         return estimate_critical_pole(prep.y, grid, form=form, d=prep.d_raw,
                                       crossings=crossings, noise_rel=noise_rel, **kw)
 
 
+def check_noise_and_mirror(noise_rel, complete_mirror) -> None:
+    """InputError unless ``noise_rel`` is None or a finite number >= 0 and
+    ``complete_mirror`` is "auto", True or False (the assessments' shared arguments)."""
+    if noise_rel is not None and not (np.isfinite(noise_rel) and noise_rel >= 0):
+        raise InputError(f"noise_rel must be a number >= 0, got {noise_rel!r}")
+    if complete_mirror not in ("auto", True, False):
+        raise InputError(f"complete_mirror must be 'auto', True or False, got "
+                         f"{complete_mirror!r}")
+
+
 def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimator=None,
-           noise_rel: float | None = None, complete_mirror="auto") -> Assessment:
+           noise_rel: float | None = None, complete_mirror="auto",
+           use_uncertainty: bool = False) -> Assessment:
     """Assess the stability of a device on a grid with the APSAM criterion.
 
     Parameters
@@ -379,11 +305,21 @@ def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimat
         :func:`apsam.critical_pole.estimate.estimate_critical_pole`.
     noise_rel : float, optional
         Declared relative noise of the device data (:mod:`apsam.noise` for the definition).
-        When None (the default) it is estimated from the data; the estimate is reported in
-        ``extra["noise_rel_estimated"]`` either way.
+        When None (the default) the level is estimated from the data, or, with
+        ``use_uncertainty``, the data's per-point errors are used if they have them
+        (``device.uncertainty``); the estimate is reported in
+        ``extra["noise_rel_estimated"]`` either way, and ``extra["noise"]`` says which noise
+        model was used.
     complete_mirror : {"auto", True, False}
         Add the mirror-frequency samples ``Y(2 f1 - f) = P conj(Y(f)) P``; "auto" does so when
         the data are one-sided.
+    use_uncertainty : bool
+        Use the device's per-point errors when it has them and ``noise_rel`` is None. Off by
+        default at this stage: on the seed cases of ``apsam reproduce --quick`` the rig's
+        bars move three verdicts that the eigenvalues confirm from resolved to unresolved
+        (a misfit of the global model near f1 read against the bars, weighted by them) and
+        one the other way (``docs/method/verdict.md``, per-point noise). The estimate is
+        reported beside them either way.
 
     Returns
     -------
@@ -400,16 +336,13 @@ def assess(device: FrequencyResponse, grid, *, form: str = "admittance", estimat
     """
     if form not in FORMS:
         raise InputError(f"form must be 'admittance' or 'impedance', got {form!r}")
-    if noise_rel is not None and not (np.isfinite(noise_rel) and noise_rel >= 0):
-        raise InputError(f"noise_rel must be a number >= 0, got {noise_rel!r}")
-    if complete_mirror not in ("auto", True, False):
-        raise InputError(f"complete_mirror must be 'auto', True or False, got "
-                         f"{complete_mirror!r}")
+    check_noise_and_mirror(noise_rel, complete_mirror)
     # one BLAS thread: the assessment's matrices are small (at most a few thousand rows by a
     # hundred columns) and OpenBLAS's threads cost more than they give there (Z-tool's scan:
     # 32 s CPU with two threads on a loaded 2-core machine, 1.25 s with one)
     with threadpool_limits(limits=1, user_api="blas"):
-        return _assess(device, grid, form, estimator, noise_rel, complete_mirror)
+        return _assess(device, grid, form, estimator, noise_rel, complete_mirror,
+                       use_uncertainty)
 
 
 def _model_json(model, prep: Prepared) -> dict:
@@ -426,18 +359,40 @@ def _model_json(model, prep: Prepared) -> dict:
     return out
 
 
-def _assess(device, grid, form, estimator, noise_rel, complete_mirror) -> Assessment:
+def noise_report(prep: Prepared, estimated: float, noise_rel, per_point: bool) -> dict:
+    """``extra["noise"]``: which noise model the assessment used (``"per-point"``,
+    ``"estimated"`` or ``"declared"``), the estimated level beside it, and the per-point
+    errors' median and maximum when the data have them."""
+    out = {"model": "per-point" if per_point else (
+               "declared" if noise_rel is not None else "estimated"),
+           "estimated_rel": float(estimated) if np.isfinite(estimated) else None}
+    if prep.y.uncertainty is not None:
+        out.update(per_point_summary(prep.y.uncertainty))
+        out["reference_rel"] = reference_level(prep.y.matrix, prep.y.uncertainty)
+    return out
+
+
+def _assess(device, grid, form, estimator, noise_rel, complete_mirror,
+            use_uncertainty=False) -> Assessment:
     """:func:`assess` after its argument checks."""
     prep = prepare(device, grid, form, complete_mirror)
     estimated = estimate_noise_rel(prep.f, prep.y.matrix)
-    noise = float(noise_rel) if noise_rel is not None else (
-        float(estimated) if np.isfinite(estimated) else 0.0)
-    model, model_why = run_model_route(prep, grid, noise)
-    path = read_path(prep, form, noise, model)
+    per_point = bool(noise_rel is None and use_uncertainty and prep.y.uncertainty is not None)
+    u = prep.y.uncertainty if per_point else None
+    if per_point:
+        # one number where one is needed (the fit's residual target, the reports): the level
+        # an exact model's residual would have (apsam.noise.reference_level)
+        noise = reference_level(prep.y.matrix, u)
+    else:
+        noise = float(noise_rel) if noise_rel is not None else (
+            float(estimated) if np.isfinite(estimated) else 0.0)
+    model, model_why = run_model_route(prep, grid, noise, u)
+    path = read_path(prep, form, noise, model, u)
     gnc_res, gnc_notes, gnc_disagrees = run_gnc(
         prep, path.count, path.wind.converged,
         model_closed=bool(form == "admittance" and model is not None and model.form_choice))
-    cp_local = local_critical_pole(prep, grid, form, estimator, path.crossings, noise)
+    cp_local = local_critical_pole(prep, grid, form, estimator, path.crossings, noise,
+                                   per_point)
     decision = decide(prep, form, path, model, cp_local, gnc_disagrees, noise,
                       estimator_requested=estimator is not None)
     notes = [*prep.notes, *path.notes, *decision.notes, *gnc_notes]
@@ -454,6 +409,7 @@ def _assess(device, grid, form, estimator, noise_rel, complete_mirror) -> Assess
              "seed_rule_stable": seed_rule, "noise_rel": noise,
              "noise_rel_estimated": float(estimated) if np.isfinite(estimated) else None,
              "noise_declared": noise_rel is not None,
+             "noise": noise_report(prep, estimated, noise_rel, per_point),
              "axis_poles_hz": list(prep.poles),
              "winding_rhp_zeros": path.count,
              "model": None if model is None else {

@@ -81,7 +81,8 @@ def adj2(m: np.ndarray) -> np.ndarray:
     return out
 
 
-def d_noise_std(z_grid: np.ndarray, y_dfig: np.ndarray, form: str) -> np.ndarray:
+def d_noise_std(z_grid: np.ndarray, y_dfig: np.ndarray, form: str,
+                uncertainty: np.ndarray | None = None) -> np.ndarray:
     """Standard deviation of D per unit relative noise on the device admittance (first order).
 
     With independent circular noise of relative standard deviation 1 on each entry of
@@ -97,6 +98,10 @@ def d_noise_std(z_grid: np.ndarray, y_dfig: np.ndarray, form: str) -> np.ndarray
     z_grid, y_dfig : ndarray, shape (n, 2, 2)
         Ohm and siemens.
     form : {"admittance", "impedance"}
+    uncertainty : ndarray, shape (n, 2, 2), optional
+        Per-entry relative error levels ``u_ij`` (the data's own bars); each entry's term is
+        weighted by its level, ``sqrt(sum_ij |G_ij Y_ij u_ij|^2)`` (independent entries),
+        which is then D's standard deviation itself rather than per unit noise.
     """
     z, y = np.asarray(z_grid), np.asarray(y_dfig)
     if form == "admittance":
@@ -104,4 +109,5 @@ def d_noise_std(z_grid: np.ndarray, y_dfig: np.ndarray, form: str) -> np.ndarray
     else:
         zd, yg = invert_matrix(y), invert_matrix(z)
         g = -np.swapaxes(zd @ yg @ adj2(np.eye(2)[None] + zd @ yg) @ zd, 1, 2)
-    return np.sqrt(np.sum(np.abs(g * y) ** 2, axis=(1, 2)))
+    gy = g * y if uncertainty is None else g * y * uncertainty
+    return np.sqrt(np.sum(np.abs(gy) ** 2, axis=(1, 2)))

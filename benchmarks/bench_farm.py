@@ -28,6 +28,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from machine import cpu_name as _machine  # noqa: E402
+
 from emt.devices.dfig import kernel  # noqa: E402
 from emt.devices.dfig.packing import state_scales  # noqa: E402
 from emt.farm import linear  # noqa: E402
@@ -41,16 +43,6 @@ UNIT = {"grid": {"r_line_ohm": 0.0, "l_line_h": 0.0, "cs": 0.0}}
 DT, T_SIM = 20e-6, 1.0
 #: Repetitions of each timed run (the fastest counts: the machine is shared).
 REPEAT = 3
-
-
-def _machine() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _network(n: int):

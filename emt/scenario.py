@@ -54,6 +54,10 @@ class Scenario:
         One line from the file's ``[scenario]`` table.
     kind : str
         Device kind (:func:`emt.seam.device_modules`).
+    background : tuple of (float, float, float)
+        A distorted grid (the file's optional ``[background]`` table): ``(frequency Hz,
+        magnitude pu of rated voltage, phase deg)`` tones on the source of the sweep's
+        runs, frequencies signed in the stationary frame (:func:`parse_background`).
     """
 
     name: str
@@ -62,6 +66,7 @@ class Scenario:
     overrides: tuple[str, ...] = ()
     description: str = ""
     kind: str = seam.DEFAULT_KIND
+    background: tuple[tuple[float, float, float], ...] = ()
 
     @property
     def device(self) -> seam.Device:
@@ -181,12 +186,62 @@ def load_scenario(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
         device = seam.device(kind)
     except InputError as exc:
         raise InputError(f"{where}: [scenario] device: {exc}") from None
-    params = parameters.params_from_mapping(device.params_type, data, where)
+    params = parameters.params_from_mapping(device.params_type, data, where,
+                                            skip=("scenario", "notes", "background"))
     notes = data.get("notes", {})
     if not isinstance(notes, Mapping) or not all(isinstance(v, str) for v in notes.values()):
         raise InputError(f"{where}: [notes] must hold strings")
     name = info.get("name", where) if where in BUILTIN else where
+    background = (parse_background(data["background"], where, _f1_of(device, params))
+                  if "background" in data else ())
     scenario = Scenario(name=name, params=params, notes=dict(notes),
-                        description=str(info.get("description", "")), kind=kind)
+                        description=str(info.get("description", "")), kind=kind,
+                        background=background)
     overrides = tuple(overrides)
     return scenario.with_overrides(overrides) if overrides else scenario
+
+
+def _f1_of(device, params) -> float:
+    return float(device.rig_info(params).f1_hz)
+
+
+def parse_background(table, where: str, f1_hz: float) -> tuple[tuple[float, float, float],
+                                                                ...]:
+    """The ``[background]`` table of a scenario file as ``(Hz, pu, deg)`` tones.
+
+    ``harmonics = [[order, magnitude_pu, phase_deg], ...]``: order ``h`` at ``h f1``,
+    with the sequence of a balanced distortion (``h = 3k + 1`` positive, ``3k + 2``
+    negative, so the 5th is at ``-5 f1`` and the 7th at ``+7 f1``; ``3k`` is zero-sequence,
+    absent from the space vector, refused); ``tones = [[hz, magnitude_pu, phase_deg],
+    ...]``: any (inter)harmonic at a signed stationary-frame frequency.
+
+    Raises
+    ------
+    InputError
+        Unknown key, malformed entry, a zero-sequence order, a magnitude outside [0, 0.2].
+    """
+    if not isinstance(table, Mapping):
+        raise InputError(f"{where}: [background] must be a table")
+    out = []
+    for key, rows in table.items():
+        if key not in ("harmonics", "tones"):
+            raise InputError(f"{where}: unknown key background.{key} (harmonics, tones)")
+        if not isinstance(rows, list):
+            raise InputError(f"{where}: background.{key} must be a list of [x, pu, deg]")
+        for row in rows:
+            if (not isinstance(row, list) or len(row) != 3
+                    or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                               for x in row)):
+                raise InputError(f"{where}: background.{key} entry {row!r} must be "
+                                 "[number, magnitude pu, phase deg]")
+            x, mag, ph = (float(v) for v in row)
+            if not 0 <= mag <= 0.2:
+                raise InputError(f"{where}: background magnitude {mag} pu not in [0, 0.2]")
+            if key == "harmonics":
+                h = int(x)
+                if h != x or h < 2 or h % 3 == 0:
+                    raise InputError(f"{where}: background harmonic order {x} must be an "
+                                     "integer >= 2 and not a multiple of 3 (zero sequence)")
+                x = h * f1_hz if h % 3 == 1 else -h * f1_hz
+            out.append((x, mag, ph))
+    return tuple(out)

@@ -9,9 +9,11 @@ linearised model. Imports :mod:`emt` only (its time-domain runs), returns plain 
 
 Public API::
 
-    run_sweep(scenario_or_rig, plan="seed", *, amplitude=0.01, settle_s=None,
+    run_sweep(scenario_or_rig, plan="seed", *, amplitude=0.01 (or "auto"), settle_s=None,
               workers=None, executor="local", scheduler=None, noise=0.0, seed=0,
-              mirror=True, multitone=True, adaptive_step=True, ...) -> SweepResult
+              mirror=True, multitone=True, adaptive_step=True, ...,
+              checks="default", baseline=None) -> SweepResult
+              (.uncertainty: per-entry rms relative error, :mod:`sweep.uncertainty`)
     seed_plan(f1_hz), uniform_plan(df_hz, fmin_hz, fmax_hz, f1_hz), explicit_plan(spec, f1_hz),
     parse_freqs(spec) -> list[Fraction]
     Rig, as_rig(obj, overrides), scenario_rig(scenario, overrides)
@@ -20,8 +22,10 @@ Modules: :mod:`sweep.plan` (frequency plans), :mod:`sweep.specs` (the injection 
 types), :mod:`sweep.tone_groups` (collision-free packing of tones into runs),
 :mod:`sweep.injection` (the run design), :mod:`sweep.extraction` (FFT bins, noise, eq.
 TF_obtain), :mod:`sweep.rig` (device under test), :mod:`sweep.executor` (in-process,
-process pool, Dask), :mod:`sweep.checkpoint` (JSON-lines checkpoint), :mod:`sweep.core`
-(:func:`run_sweep`), :mod:`sweep.result`, :mod:`sweep.errors`.
+process pool, Dask), :mod:`sweep.checkpoint` (JSON-lines checkpoint),
+:mod:`sweep.uncertainty` (per-point error bars from the rig's own checks),
+:mod:`sweep.background` (zero-injection baseline), :mod:`sweep.amplitude` (amplitude
+design), :mod:`sweep.core` (:func:`run_sweep`), :mod:`sweep.result`, :mod:`sweep.errors`.
 """
 
 from emt.lazy import lazy_exports

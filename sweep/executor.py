@@ -41,25 +41,44 @@ def measure_run(rig: Rig, spec: RunSpec) -> dict:
     dict
         ``{"index", "status": "ok", "bins_hz": [str], "v": [[re, im]], "i": [[re, im]],
         "wall_s", "cpu_s"}`` (spectra in V and A, two-sided, referred to t = 0; wall and
-        CPU time of the task, s).
+        CPU time of the task, s); with ``spec.windows``, ``"windows": [{"shift", "v",
+        "i"}]``, the same bins over each earlier window (:mod:`sweep.uncertainty`).
     """
     start = time.perf_counter()
     cpu = time.process_time()
-    res = rig.run(spec.t_end_s, dt=spec.dt_s, tones_hz=[float(f) for f in spec.tones_hz],
-                  tone_phasors=list(tone_phasors(spec, rig.v_base_v)),
-                  t_record=spec.settle_s, decimate=spec.decimate)
+    tones_hz = [float(f) for f in spec.tones_hz]
+    phasors = list(tone_phasors(spec, rig.v_base_v))
+    # the record starts at the earliest analysis window; recording earlier does not change
+    # the simulation (the runners only drop the samples before t_record, and the shifts are
+    # whole recorded samples, so the decimation grid is the same)
+    res = rig.run(spec.t_end_s, dt=spec.dt_s, tones_hz=tones_hz, tone_phasors=phasors,
+                  t_record=spec.t_record_s, decimate=spec.decimate)
     t, v, i = check_run(res, spec.n_window)
     vs = spectra_at(t, v, spec.bins_hz, spec.settle_s, spec.window_s, spec.sample_s)
     is_ = spectra_at(t, i, spec.bins_hz, spec.settle_s, spec.window_s, spec.sample_s)
-    return {
+    rec = {
         "index": spec.index,
         "status": "ok",
         "bins_hz": [str(f) for f in spec.bins_hz],
-        "v": [[float(z.real), float(z.imag)] for z in vs],
-        "i": [[float(z.real), float(z.imag)] for z in is_],
-        "wall_s": time.perf_counter() - start,
-        "cpu_s": time.process_time() - cpu,
+        "v": _pairs(vs),
+        "i": _pairs(is_),
     }
+    if spec.windows:
+        rec["windows"] = []
+        for shift in spec.windows:
+            t0 = spec.settle_s - shift * spec.sample_s
+            rec["windows"].append({
+                "shift": int(shift),
+                "v": _pairs(spectra_at(t, v, spec.bins_hz, t0, spec.window_s, spec.sample_s)),
+                "i": _pairs(spectra_at(t, i, spec.bins_hz, t0, spec.window_s, spec.sample_s))})
+    rec["wall_s"] = time.perf_counter() - start
+    rec["cpu_s"] = time.process_time() - cpu
+    return rec
+
+
+def _pairs(z) -> list[list[float]]:
+    """Complex values as JSON-ready ``[re, im]`` pairs."""
+    return [[float(x.real), float(x.imag)] for x in z]
 
 
 def _failure(spec: RunSpec, errors: list[str]) -> dict:

@@ -28,13 +28,14 @@ from fractions import Fraction
 import numpy as np
 
 from .extraction import add_noise, assemble, spectra_at
-from .plan import FrequencyPlan
+from .plan import FrequencyPlan, frac_gcd
 from .specs import InjectionDesign, RunSpec, SweepDesign
 from .tone_groups import (
     _pack_ints,
     _pack_sets,  # noqa: F401 (importable from here, as before the split)
     merge_window_classes,
     pack_offsets,
+    split_groups,
 )
 
 __all__ = ["InjectionDesign", "RunSpec", "SweepDesign", "add_noise", "assemble",
@@ -77,10 +78,19 @@ def design_sweep(plan: FrequencyPlan, design: InjectionDesign, *, dt_s: float,
         The largest step the device model tolerates, s (cap of ``adaptive_step``).
     """
     grid, ks, f1k = plan.grid
-    unit = 1 / grid  # window of the plan's grid, s
     # the measured representative of each plan frequency is the member of {fp, 2 f1 - fp}
     # above f1; its pair of runs also yields the other one. Offsets d = rep - f1 > 0.
     offs = [k - f1k if k > f1k else f1k - k for k in ks]
+    groups = _tone_groups(offs, f1k, grid, design)
+    runs, run_pair = _group_runs(groups, plan, design, dt_s=dt_s, dt_max_s=dt_max_s)
+    sources = _sources(ks, offs, f1k, run_pair, mirror=design.mirror)
+    return SweepDesign(plan, design, tuple(runs), tuple(sources), grid)
+
+
+def _tone_groups(offs: list[int], f1k: int, grid: Fraction,
+                 design: InjectionDesign) -> list[list[int]]:
+    """The offsets ``d`` (grid units) measured together, one group per pair of runs."""
+    unit = 1 / grid  # window of the plan's grid, s
     if design.mirror:
         # one entry per offset; every plan frequency maps onto one of them
         jobs = sorted(set(offs))
@@ -99,10 +109,20 @@ def design_sweep(plan: FrequencyPlan, design: InjectionDesign, *, dt_s: float,
         groups = _pack_ints(jobs, design.max_tones)
     else:
         groups = [[d] for d in jobs]
+    if design.avoid_hz:
+        # offsets off the plan's grid cannot land exactly on a bin: nothing to avoid
+        avoid = {int(k) for k in (Fraction(repr(float(a))) / grid for a in design.avoid_hz)
+                 if k.denominator == 1 and k > 0}
+        groups = split_groups(groups, avoid)
+    return groups
+
+
+def _group_runs(groups: list[list[int]], plan: FrequencyPlan, design: InjectionDesign, *,
+                dt_s: float, dt_max_s: float) -> tuple[list[RunSpec], dict]:
+    """The pair of runs "a", "b" of every group, and offset -> its groups' run pairs."""
+    grid, _, f1k = plan.grid
     runs: list[RunSpec] = []
     run_pair: dict[int, list[tuple[int, int]]] = {}
-    f_grid = float(grid)
-    f1 = float(plan.f1_hz)
     for g in groups:
         n = len(g)
         amp = design.amplitude_pu / n
@@ -110,28 +130,51 @@ def design_sweep(plan: FrequencyPlan, design: InjectionDesign, *, dt_s: float,
         tones_a = tuple(f1k + d for d in g)
         tones_b = tuple(f1k - d for d in g)
         bins = tuple(sorted(tones_a + tones_b))
-        f_top = max(abs(bins[0]), abs(bins[-1])) * f_grid
-        if design.adaptive_step:
-            window = unit / math.gcd(f1k, *g)
-            dt_target = min(dt_max_s, 1.0 / (design.points_per_cycle * f_top))
-        else:
-            window = unit
-            dt_target = dt_s
-        dt = _step_for(window, dt_target)
-        dec = _decimation(window, dt, f_top, f1) if design.adaptive_step else 1
-        # the window starts on a recorded sample of the integration grid
-        settle = math.ceil(design.settle_s / (dt * dec) - 1e-9) * dt * dec
+        window, dt, settle, dec = _run_timing(g, bins, plan, design, dt_s=dt_s,
+                                              dt_max_s=dt_max_s)
         ia = len(runs)
         for tones in (tones_a, tones_b):
             runs.append(RunSpec(len(runs), grid, tones, (amp,) * n, phases, bins, window,
                                 dt, settle, dec))
         for d in g:
             run_pair.setdefault(d, []).append((ia, ia + 1))
+    return runs, run_pair
+
+
+def _run_timing(g: list[int], bins: tuple[int, ...], plan: FrequencyPlan,
+                design: InjectionDesign, *, dt_s: float,
+                dt_max_s: float) -> tuple[Fraction, float, float, int]:
+    """``(window, step, settle, decimation)`` of the runs of group ``g`` (kept ``bins``)."""
+    grid, _, f1k = plan.grid
+    unit = 1 / grid  # window of the plan's grid, s
+    f_top = max(abs(bins[0]), abs(bins[-1])) * float(grid)
+    if design.adaptive_step:
+        window = unit / math.gcd(f1k, *g)
+        dt_target = min(dt_max_s, 1.0 / (design.points_per_cycle * f_top))
+    else:
+        window = unit
+        dt_target = dt_s
+    if design.periodic_hz:
+        # a background must be periodic in the window too: else it and its mixing
+        # with the tones leak onto every bin (the window grows to the common period)
+        g_hz = frac_gcd([1 / window, plan.f1_hz,
+                         *(Fraction(repr(float(f))) for f in design.periodic_hz)])
+        window = 1 / g_hz
+    dt = _step_for(window, dt_target)
+    dec = _decimation(window, dt, f_top, float(plan.f1_hz)) if design.adaptive_step else 1
+    # the window starts on a recorded sample of the integration grid
+    settle = math.ceil(design.settle_s / (dt * dec) - 1e-9) * dt * dec
+    return window, dt, settle, dec
+
+
+def _sources(ks: tuple[int, ...], offs: list[int], f1k: int, run_pair: dict, *,
+             mirror: bool) -> list[tuple[int, int, int, bool]]:
+    """Per plan frequency ``(measured k, run a, run b, mirrored)``."""
     sources = []
     used: dict[int, int] = {}
     for k, d in zip(ks, offs, strict=True):
         pairs = run_pair[d]
-        if design.mirror:
+        if mirror:
             ra, rb = pairs[0]
         else:
             # without the mirror trick, plan frequencies sharing an offset use their own runs
@@ -139,7 +182,7 @@ def design_sweep(plan: FrequencyPlan, design: InjectionDesign, *, dt_s: float,
             used[d] = u + 1
             ra, rb = pairs[u]
         sources.append((f1k + d, ra, rb, k < f1k))
-    return SweepDesign(plan, design, tuple(runs), tuple(sources), grid)
+    return sources
 
 
 def tone_phasors(spec: RunSpec, v_base: float) -> np.ndarray:

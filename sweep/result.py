@@ -28,6 +28,11 @@ class SweepResult:
         Settings of the sweep (device, plan, runs, injection, noise, failures).
     kind : str
         Always ``"admittance"``.
+    uncertainty : ndarray (n, 2, 2) float or None
+        The rms relative error of every MSD entry from the rig's own checks
+        (:mod:`sweep.uncertainty`), in the ``noise_rel`` sense of :mod:`apsam.noise`
+        (``Y_meas = Y (1 + u eps)``, ``E |eps|^2 = 1``): entry ``ij``'s absolute rms error
+        is ``u_ij |Y_ij|``. None when no check ran; NaN where a check's runs failed.
     """
 
     freq_hz: np.ndarray
@@ -35,6 +40,7 @@ class SweepResult:
     f1_hz: float
     meta: dict = dataclasses.field(default_factory=dict)
     kind: str = "admittance"
+    uncertainty: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.freq_hz.size)

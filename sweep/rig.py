@@ -48,6 +48,10 @@ class Rig:
         CPU time of one integration step with one tone, and of each further tone, s: the
         executor's estimate of a sweep's cost (to run small sweeps in this process rather
         than a pool). A fixed, measured figure, so the choice does not depend on load.
+    background : tuple of (float, complex)
+        A distorted grid: ``(frequency Hz, space-vector phasor V)`` tones added to the
+        source of every run (the scenario's ``[background]`` table); the sweep subtracts a
+        zero-injection baseline (:mod:`sweep.background`).
     """
 
     runner: Callable[..., Any]
@@ -61,11 +65,16 @@ class Rig:
     meta: dict = dataclasses.field(default_factory=dict)
     step_cpu_s: float = 3e-7
     tone_cpu_s: float = 3e-9
+    background: tuple[tuple[float, complex], ...] = ()
 
     def run(self, t_end: float, *, dt: float, tones_hz, tone_phasors, t_record: float = 0.0,
             decimate: int = 1):
-        return self.runner(self.device, t_end, dt=dt, tones_hz=list(tones_hz),
-                           tone_phasors=list(tone_phasors), t_record=t_record,
+        # a distorted grid: its tones are part of every run's source (the runners add any
+        # list of tones to the ideal source, so no kernel knows of the background)
+        bg_f = [f for f, _ in self.background]
+        bg_a = [a for _, a in self.background]
+        return self.runner(self.device, t_end, dt=dt, tones_hz=list(tones_hz) + bg_f,
+                           tone_phasors=list(tone_phasors) + bg_a, t_record=t_record,
                            decimate=decimate, op=self.op)
 
     def warm_up(self) -> None:
@@ -94,8 +103,20 @@ def scenario_rig(scenario, overrides: Sequence[str] = ()) -> Rig:
     # the DFIG's sweeps name their device "emt", as every file written before the seam does
     # (the scenario's meta adds "device": kind for any other device)
     meta = {"device": scenario.kind if scenario.kind != "dfig" else "emt", **scenario.meta()}
+    bg = background_phasors(getattr(scenario, "background", ()), info.f1_hz, info.v_base_v)
+    if bg:
+        meta["background"] = [list(t) for t in scenario.background]
     return Rig(emt.simulate_device, scenario, info.f1_hz, info.v_base_v, info.dt_s,
-               info.dt_max_s, info.settle_s, op, meta, info.step_cpu_s, info.tone_cpu_s)
+               info.dt_max_s, info.settle_s, op, meta, info.step_cpu_s, info.tone_cpu_s, bg)
+
+
+def background_phasors(tones, f1_hz: float, v_base_v: float) -> tuple[tuple[float, complex],
+                                                                       ...]:
+    """``(Hz, V phasor)`` tones of a scenario's background ``(frequency Hz, magnitude pu,
+    phase deg)`` entries (:attr:`emt.scenario.Scenario.background`, frequencies signed in
+    the stationary frame: a negative-sequence harmonic is a negative frequency)."""
+    return tuple((float(f), complex(m * v_base_v * np.exp(1j * np.deg2rad(p))))
+                 for f, m, p in tones)
 
 
 def toy_rig(device=None) -> Rig:

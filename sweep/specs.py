@@ -34,6 +34,14 @@ class InjectionDesign:
         Integration steps per period of a run's highest frequency (``adaptive_step``).
     cond_warn : float
         Warn when the condition number of the MSD voltage matrix ``[U_a U_b]`` exceeds this.
+    avoid_hz : tuple of float
+        dq-frame offsets (Hz, positive) no two measured bins of a run may differ by (nor
+        sum to): a distorted grid's tone at ``f_B`` makes the device's trajectory periodic
+        at ``f_B - f1`` in dq, which moves each tone's response by that offset onto another
+        tone's bin (:func:`sweep.tone_groups.split_groups`). Empty: no constraint.
+    periodic_hz : tuple of float
+        Frequencies (Hz) every run's window must hold whole periods of (a background's
+        tones): the window grows to their common period with the run's own. Empty: none.
     """
 
     amplitude_pu: float = 0.01
@@ -44,6 +52,8 @@ class InjectionDesign:
     max_tones: int = 96
     points_per_cycle: float = 40.0
     cond_warn: float = 1e3
+    avoid_hz: tuple[float, ...] = ()
+    periodic_hz: tuple[float, ...] = ()
 
     def __post_init__(self):
         if not (math.isfinite(self.amplitude_pu) and 0 < self.amplitude_pu <= 0.2):
@@ -90,6 +100,10 @@ class RunSpec:
         Start of the window, s (a whole number of recorded samples).
     decimate : int
         Keep every ``decimate``-th step (the window is a whole number of samples).
+    windows : tuple of int
+        Further analysis windows of the same record (the ``windows`` check of
+        :mod:`sweep.uncertainty`): each an earlier start, in recorded samples before
+        ``settle_s``; the record then starts at the earliest. Empty: only the main window.
     """
 
     index: int
@@ -102,6 +116,7 @@ class RunSpec:
     dt_s: float
     settle_s: float
     decimate: int = 1
+    windows: tuple[int, ...] = ()
 
     @property
     def tones_hz(self) -> tuple[Fraction, ...]:
@@ -127,6 +142,11 @@ class RunSpec:
     def t_end_s(self) -> float:
         return self.settle_s + float(self.window_s)
 
+    @property
+    def t_record_s(self) -> float:
+        """Start of the recording, s: the main window's, or the earliest further window's."""
+        return self.settle_s - max(self.windows, default=0) * self.sample_s
+
     def key(self) -> dict:
         """JSON-ready identity of the run (checkpoint)."""
         return {
@@ -139,6 +159,8 @@ class RunSpec:
             "dt_s": self.dt_s,
             "settle_s": self.settle_s,
             "decimate": self.decimate,
+            # only when present, so a sweep without further windows keeps its fingerprint
+            **({"windows": list(self.windows)} if self.windows else {}),
         }
 
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .plan import frac_gcd
 
-__all__ = ["merge_window_classes", "pack_offsets"]
+__all__ = ["merge_window_classes", "pack_offsets", "split_groups"]
 
 
 def _pack_ints(values: list[int], max_tones: int) -> list[list[int]]:
@@ -202,3 +202,25 @@ class _ClassMerge:
             if c < trial_best - 1e-12:
                 trial_best, trial_kept = c, frozenset(k)
         return None if trial_kept is None else (trial_best, trial_kept)
+
+
+def split_groups(groups: list[list[int]], avoid: set[int]) -> list[list[int]]:
+    """Split packed groups so that no two members ``a != b`` have ``|a - b|`` or ``a + b``
+    in ``avoid`` (integer offsets on the plan's grid): the bins ``f1 +- a`` and
+    ``f1 +- b`` then never differ by an avoided offset. A subset of a collision-free group
+    is collision-free, so each group is only split (first-fit, in increasing order), never
+    merged with another; a member's own mirror (``2 a`` avoided) cannot be split off."""
+    if not avoid:
+        return [list(g) for g in groups]
+    out = []
+    for g in groups:
+        subs: list[list[int]] = []
+        for d in sorted(g):
+            for sub in subs:
+                if all(abs(d - a) not in avoid and d + a not in avoid for a in sub):
+                    sub.append(d)
+                    break
+            else:
+                subs.append([d])
+        out.extend(subs)
+    return out

@@ -76,7 +76,9 @@ def test_overrides_are_spelled_k_eq_v(name):
         if "--set" in action.option_strings:
             assert action.metavar == "K=V", f"apsam {name} --set shows {action.metavar!r}"
         metavar = str(action.metavar or "").strip("'")
-        if "=" in metavar and action.dest != "vary":  # --vary NAME=LO:HI names a grid term
+        # --vary NAME=LO:HI names a grid term, assess-network's --device NAME=FILE a port:
+        # neither is an override
+        if "=" in metavar and action.dest not in ("vary", "device"):
             assert metavar.split("=")[0] == "K", (name, action.metavar)
 
 

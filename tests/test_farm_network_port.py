@@ -145,10 +145,11 @@ def test_port_names_and_bad_input():
 
 
 def test_cli_network_at_writes_multiport_and_native(tmp_path):
-    """``apsam sweep --network-at``: several ports -> the multi-port CSV (read back equal to
-    the exact impedance to the CSV's 17 digits), one port -> the native 2x2 impedance file;
-    frequencies where Y_net is unbounded (0, 100 Hz: ports joined by the unit transformers'
-    loss-free inductance) are left out and listed."""
+    """``apsam sweep --network-at ... --exact``: several ports -> the multi-port CSV (read
+    back equal to the exact impedance to the CSV's 17 digits), one port -> the native 2x2
+    impedance file; frequencies where Y_net is unbounded (0, 100 Hz: ports joined by the unit
+    transformers' loss-free inductance) are left out and listed. (Without ``--exact`` the
+    response is measured: ``tests/test_farm_network_measured.py``.)"""
     from apsam.app.cli.dispatch import main
     from apsam.formats.native import read_response
     from emt.farm.multiport_io import read_multiport_csv
@@ -156,15 +157,16 @@ def test_cli_network_at_writes_multiport_and_native(tmp_path):
     fp, op, _ = _farm()
     out = tmp_path / "net.csv"
     assert main(["sweep", "--scenario", "wind-farm", "--network-at", "feeder-c,wt01",
-                 "--freqs", "0,8,56,100,-300", "--quiet", "--out", str(out)]) == 0
+                 "--exact", "--freqs", "0,8,56,100,-300", "--quiet", "--out", str(out)]) == 0
     f, z, meta = read_multiport_csv(out)
     assert meta["ports"] == ["wt01", "wt08", "wt09", "wt10"] and meta["kind"] == "impedance"
     assert meta["left_out_hz"] == [0.0, 100.0] and list(f) == [-300.0, 8.0, 56.0]
+    assert meta["source"].startswith("exact")
     ref = network_ports(fp, op, [0, 7, 8, 9]).impedance(f)
     assert np.abs(z - ref).max() <= 1e-14 * np.abs(ref).max()
     one = tmp_path / "one.csv"
-    assert main(["sweep", "--scenario", "wind-farm", "--network-at", "wt08", "--freqs", "8,56",
-                 "--quiet", "--out", str(one)]) == 0
+    assert main(["sweep", "--scenario", "wind-farm", "--network-at", "wt08", "--exact",
+                 "--freqs", "8,56", "--quiet", "--out", str(one)]) == 0
     r = read_response(one)
     assert r.kind == "impedance" and r.meta["ports"] == ["wt08"]
     assert np.allclose(r.matrix, network_ports(fp, op, [7]).impedance(r.freq_hz), rtol=1e-13,
@@ -177,6 +179,11 @@ def test_cli_network_at_writes_multiport_and_native(tmp_path):
     (["--scenario", "wind-farm", "--network-at", "wt01", "--device", "wt01"], "--device"),
     (["--scenario", "wind-farm", "--network-at", "wt01", "--noise", "0.01"], "--noise"),
     (["--scenario", "wind-farm", "--network-at", "wt01,wt02", "--out", "y.npz"], ".csv only"),
+    (["--scenario", "wind-farm", "--network-at", "wt01", "--exact", "--noise", "0.01"],
+     "--noise"),
+    (["--scenario", "wind-farm", "--network-at", "wt01", "--executor", "dask"], "--executor"),
+    (["--scenario", "wind-farm", "--device", "wt01", "--exact"], "--exact applies with"),
+    (["--scenario", "paper-sim", "--exact"], "--exact applies with"),
 ])
 def test_cli_network_at_bad_input_is_one_line(argv, message, tmp_path, capsys, monkeypatch):
     from apsam.app.cli.dispatch import main

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -49,8 +50,10 @@ def _reset():
 
 def test_interrupt_then_resume_equals_uninterrupted(tmp_path):
     ref = run_sweep(RIG, PLAN, **KW)
-    n_runs = ref.meta["runs"]["n_runs"]
+    # the plan's runs and the error-bar checks' repeats (sweep.uncertainty), each once
+    n_runs = ref.meta["runs"]["n_runs"] + ref.meta["uncertainty"]["cost"]["runs"]
     assert len(CALLS) == n_runs
+    every = Counter(CALLS)
     CALLS.clear()
 
     ck = tmp_path / "y.csv.partial.jsonl"
@@ -67,7 +70,8 @@ def test_interrupt_then_resume_equals_uninterrupted(tmp_path):
     CALLS.clear()
     res = run_sweep(RIG, PLAN, checkpoint=ck, resume=True, **KW)
     # no finished run was computed twice
-    assert len(CALLS) == n_runs - 3 and not set(CALLS) & set(first)
+    # (a check's half-amplitude repeat has its run's tones: compare as multisets)
+    assert len(CALLS) == n_runs - 3 and Counter(CALLS) == every - Counter(first)
     # bit equality: the same deterministic runs in the same process (repr round trip)
     np.testing.assert_array_equal(res.matrix, ref.matrix)
     assert res.meta == ref.meta

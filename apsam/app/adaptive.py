@@ -145,11 +145,17 @@ def _moved(prev, cur, f1_hz: float) -> tuple[float, float]:
 
 
 def _merge(freqs: list[Fraction], mats: dict[Fraction, np.ndarray], f1_hz: float,
-           meta: dict) -> FrequencyResponse:
+           meta: dict, uncs: dict[Fraction, np.ndarray | None] | None = None
+           ) -> FrequencyResponse:
+    """The points measured so far as one response; their per-point uncertainties with them
+    when every point has one (a round swept without checks has none)."""
     fs = sorted(freqs)
+    u = None
+    if uncs is not None and all(uncs.get(f) is not None for f in fs):
+        u = np.stack([uncs[f] for f in fs])
     return FrequencyResponse(np.array([float(f) for f in fs]),
                              np.stack([mats[f] for f in fs]), f1_hz=f1_hz, kind="admittance",
-                             meta=meta)
+                             meta=meta, uncertainty=u)
 
 
 def default_grid(rig: Rig):
@@ -230,7 +236,7 @@ def adaptive_sweep(scenario_or_runner, *, tol_sigma: float = DEFAULT_TOL_SIGMA,
     converged, reason = st.run(grid, form, list(base.freqs), tol=(tol_sigma, tol_omega),
                                df_min=df_min, band=(base.freqs[0], base.freqs[-1]),
                                max_rounds=max_rounds, max_points=max_points)
-    final = _merge(sorted(st.mats), st.mats, rig.f1_hz, {})
+    final = _merge(sorted(st.mats), st.mats, rig.f1_hz, {}, st.uncs)
     if not converged:
         warnings.warn(f"adaptive sweep not converged: {reason}", stacklevel=2)
     lo, hi = base.freqs[0], base.freqs[-1]
@@ -279,6 +285,7 @@ class _Rounds:
         self.checkpoint_prefix = sweep_kw.pop("checkpoint_prefix")
         self.sweep_kw = sweep_kw
         self.mats: dict[Fraction, np.ndarray] = {}
+        self.uncs: dict[Fraction, np.ndarray | None] = {}
         self.history: list[dict] = []
         self.first_meta: dict = {}
         self.total_runs = 0
@@ -292,6 +299,9 @@ class _Rounds:
         mirrored = [f for f in new if (2 * f1 - f) in self.mats]
         for f in mirrored:
             self.mats[f] = mirror_matrix(self.mats[2 * f1 - f])
+            # the mirror swaps the entries (apsam.msd.mirror_matrix): so do their errors
+            src = self.uncs.get(2 * f1 - f)
+            self.uncs[f] = None if src is None else src[::-1, ::-1].copy()
         to_measure = [f for f in new if f not in self.mats]
         n_runs = 0
         if to_measure:
@@ -303,10 +313,14 @@ class _Rounds:
                           checkpoint=ck, seed=seed + rnd, **kw)
             if not self.first_meta:
                 self.first_meta = dict(y.meta)
-            n_runs = int(y.meta["runs"]["n_runs"])
+            # the runs made: the plan's and the error-bar checks' repeats
+            n_runs = int(y.meta["runs"]["n_runs"]) + int(
+                (y.meta.get("uncertainty") or {}).get("cost", {}).get("runs", 0))
             self.failed.extend(y.meta.get("failed", []))
-            for fr, m in zip(y.freq_hz, y.matrix, strict=True):
+            us = y.uncertainty if y.uncertainty is not None else [None] * len(y)
+            for fr, m, u in zip(y.freq_hz, y.matrix, us, strict=True):
                 self.mats[to_fraction(repr(float(fr)))] = m
+                self.uncs[to_fraction(repr(float(fr)))] = u
         self.total_runs += n_runs
         return mirrored, to_measure, n_runs
 
@@ -323,7 +337,8 @@ class _Rounds:
             t0 = time.perf_counter()
             mirrored, to_measure, n_runs = self.measure(rnd, new)
             measured = sorted(self.mats)
-            a = assess(_merge(measured, self.mats, self.rig.f1_hz, {}), grid, form=form)
+            a = assess(_merge(measured, self.mats, self.rig.f1_hz, {}, self.uncs), grid,
+                       form=form)
             cur = _estimate(a)
             ds, dw = _moved(prev, cur, self.rig.f1_hz)
             self.history.append(_round_record(rnd, measured, len(new), len(mirrored),

@@ -46,9 +46,9 @@ def grid_impedance(scenario) -> SeriesRLC:
 
 
 def measured_response(result) -> FrequencyResponse:
-    """A sweep's :class:`sweep.result.SweepResult` as a FrequencyResponse."""
-    return FrequencyResponse(result.freq_hz, result.matrix, f1_hz=result.f1_hz,
-                             kind=result.kind, meta=dict(result.meta))
+    """A sweep's :class:`sweep.result.SweepResult` as a FrequencyResponse (its per-point
+    uncertainty with it, when the sweep ran its checks)."""
+    return FrequencyResponse.of(result)
 
 
 def run_sweep(*args, **kwargs) -> FrequencyResponse:

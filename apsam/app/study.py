@@ -5,6 +5,8 @@ A study is the cartesian product of ``--grid-param`` axes (``group.field=a:b:ste
 :func:`study_point`: a whole adaptive sweep (run with one worker inside the task), its assessment
 on the scenario's grid and, with ``truth``, the linearised closed-loop eigenvalue beside it: a
 scenario name and a few strings in, a small JSON-ready dict out (Dask's task model, no state).
+On a network scenario (``settings["device"]``) the sweep is that device's at its terminal and
+the grid the network seen from it (:mod:`apsam.app.network_study`).
 
 Tasks run on the local process pool of :mod:`sweep.executor` (the one a command's sweeps share) or
 on a Dask cluster (its :func:`sweep.executor.dask_client`); each finished point goes to a
@@ -13,7 +15,8 @@ recomputing finished points. A point whose task raised is recorded (``status = "
 error) and retried on resume.
 
 A study returns its records and writes its data files (CSV, JSON); the command line draws the maps
-(:mod:`apsam.app.cli.study`). An unresolved verdict is its own outcome, never agreement."""
+(:mod:`apsam.app.cli.study`). An unresolved verdict is its own outcome, never agreement (the
+comparison with the eigenvalues: :mod:`apsam.app.study_truth`, its names re-exported here)."""
 
 from __future__ import annotations
 
@@ -29,7 +32,15 @@ from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
 
-from apsam.app.branches import BRANCHES, dq_on_branch
+from apsam.app.study_truth import (
+    AGREE,
+    DISAGREE,
+    UNRESOLVED,
+    _truth,
+    _truth_fields,
+    explain,
+    point_outcome,
+)
 from apsam.errors import InputError
 from sweep import checkpoint as ckpt
 from sweep.plan import parse_freqs
@@ -44,9 +55,6 @@ COLUMNS = ("index", "status", "stable", "resolved", "rhp_zeros", "sigma", "omega
            "freq_hz", "sigma_unc", "omega_unc", "converged", "n_points", "n_runs", "rounds",
            "truth_stable", "truth_sigma", "truth_omega", "truth_osc_sigma",
            "pole_is_rightmost_oscillatory", "agree", "outcome", "note", "error", "wall_s")
-
-#: A point's ``outcome`` against the eigenvalues: an unresolved verdict is its own, never agreement.
-AGREE, DISAGREE, UNRESOLVED = "agree", "disagree", "unresolved"
 
 
 def _decimal(v: Fraction) -> str:
@@ -89,30 +97,6 @@ def grid_points(axes: Sequence[tuple[str, Sequence[str]]]) -> list[dict[str, str
     return [dict(zip(keys, combo, strict=True))
             for combo in itertools.product(*(vals for _, vals in axes))]
 
-
-def _truth(scenario) -> dict:
-    """The rightmost closed-loop eigenvalue (dq) and its stationary images (rad/s)."""
-    import emt
-
-    eig = emt.closed_loop_eigen(scenario)
-    crit = eig.critical()
-    osc = eig.critical_oscillatory()
-    return {"stable": bool(eig.stable), "sigma": float(crit.eigenvalue.real),
-            "osc_sigma": None if osc is None else float(osc.eigenvalue.real),
-            "omega_dq": float(abs(crit.eigenvalue.imag)),
-            "oscillatory": [[float(z.real), float(abs(z.imag))]
-                            for z in (m.eigenvalue for m in eig.modes)
-                            if abs(z.imag) > 1e-6][:6]}
-
-
-def _nearest_image(truth: dict, f1_hz: float, sigma: float, omega: float):
-    """Stationary image ``w1 +- w_d`` (:func:`apsam.app.branches.dq_on_branch`) of the
-    oscillatory mode nearest an estimate, ``(sigma, omega)``."""
-    cands = [(z.real, z.imag) for s, wd in truth["oscillatory"]
-             for z in (dq_on_branch(complex(s, wd), f1_hz, b) for b in BRANCHES)]
-    if not cands:
-        return None
-    return min(cands, key=lambda c: abs(c[0] - sigma) + abs(c[1] - omega))
 
 
 def _grid_of(rig, settings: dict):
@@ -165,14 +149,34 @@ def study_point(index: int, scenario: str, overrides: Sequence[str], settings: d
 
 def _assess_point(rec: dict, scenario: str, overrides: Sequence[str], settings: dict) -> None:
     """Add the fields of a finished point to ``rec`` (see :func:`study_point`): the adaptive
-    sweep, its assessment and, with ``settings["truth"]``, the eigenvalue beside it."""
-    from apsam.assess import assess
+    sweep, its assessment and, with ``settings["truth"]``, the eigenvalue beside it. With
+    ``settings["device"]`` the scenario is a network's (:mod:`apsam.app.network_study`)."""
     from sweep.rig import as_rig
+
+    if settings.get("device") is not None:
+        from .network_study import network_point
+
+        rig, grid, truth, prov, outside = network_point(scenario, overrides, settings)
+        rec["network"] = prov
+    else:
+        rig = as_rig(scenario, tuple(overrides))
+        grid, truth, outside = _grid_of(rig, settings), None, None
+    if outside is None:
+        cp, a = _sweep_and_assess(rec, rig, grid, settings)
+    else:
+        cp, a = None, _no_verdict(rec, rig, outside)
+    if settings.get("truth"):
+        _truth_fields(rec, _truth(rig.device) if truth is None else truth, rig.f1_hz, cp, a)
+        rec["note"] = explain(rec)
+
+
+def _sweep_and_assess(rec: dict, rig, grid, settings: dict):
+    """The adaptive sweep of ``rig`` (one worker) assessed on ``grid``: its fields into
+    ``rec``; returns ``(critical pole or None, assessment)``."""
+    from apsam.assess import assess
 
     from .adaptive import adaptive_sweep
 
-    rig = as_rig(scenario, tuple(overrides))
-    grid = _grid_of(rig, settings)
     kw = {k: settings[k] for k in ("fmin_hz", "fmax_hz", "df0_hz", "df_min_hz")
           if settings.get(k) is not None}
     with warnings.catch_warnings(record=True) as caught:
@@ -201,61 +205,21 @@ def _assess_point(rec: dict, scenario: str, overrides: Sequence[str], settings: 
         "assessment_warnings": list(a.warnings),
         "warnings": sorted({str(w.message) for w in caught}),
     })
-    if settings.get("truth"):
-        _truth_fields(rec, rig, cp, a)
-        rec["note"] = explain(rec)
+    return cp, a
 
 
-def _truth_fields(rec: dict, rig, cp, a) -> None:
-    """Add the eigenvalue's fields of a point to ``rec``: the mode image nearest the
-    estimate, the rightmost and the rightmost oscillatory sigma, the outcome (:func:`summary`)."""
-    tr = _truth(rig.device)
-    rec["truth_stable"] = tr["stable"]
-    img = _nearest_image(tr, rig.f1_hz, cp.real, cp.imag) if cp is not None else None
-    rec["truth_sigma"] = float(img[0]) if img else tr["sigma"]
-    rec["truth_omega"] = float(img[1]) if img else None
-    rec["truth_rightmost_sigma"] = tr["sigma"]
-    # the rightmost oscillatory mode is the one the sweep can see (a real mode is a
-    # zero at f1, which is never measured); is the estimate that mode?
-    rec["truth_osc_sigma"] = tr["osc_sigma"]
-    rec["pole_is_rightmost_oscillatory"] = bool(
-        img is not None and tr["osc_sigma"] is not None
-        and abs(img[0] - tr["osc_sigma"]) <= 1e-9 * max(1.0, abs(img[0])))
-    rec["agree"] = None if not a.resolved else bool(a.stable == tr["stable"])  # null: neither
-    rec["outcome"] = point_outcome({"resolved": a.resolved, "agree": rec["agree"]})
+def _no_verdict(rec: dict, rig, reason: str):
+    """The fields of a point the criterion does not apply to (``reason``), unswept: not
+    resolved, no verdict (``stable`` null), its own outcome; returns a stand-in assessment."""
+    import types
 
+    rec.update({"status": "ok", "stable": None, "resolved": False, "rhp_zeros": None,
+                "sigma": None, "omega": None, "freq_hz": None, "f1_hz": float(rig.f1_hz),
+                "sigma_unc": None, "omega_unc": None, "converged": False,
+                "convergence": f"not swept: {reason}", "n_points": 0, "n_runs": 0,
+                "rounds": 0, "history": [], "assessment_warnings": [reason], "warnings": []})
+    return types.SimpleNamespace(resolved=False, stable=None)
 
-def point_outcome(rec: dict) -> str | None:
-    """:data:`AGREE`, :data:`DISAGREE` or :data:`UNRESOLVED` of a record with truth (None
-    without); a record from before ``outcome`` is read from ``resolved`` and ``agree``."""
-    if "outcome" in rec or "agree" not in rec:
-        return rec.get("outcome")
-    return UNRESOLVED if not rec.get("resolved", True) else AGREE if rec["agree"] else DISAGREE
-
-
-def explain(rec: dict) -> str:
-    """Why APSAM's verdict is not the eigenvalues' (or "" when it is)."""
-    from apsam.verdict.evidence import SIGNIFICANCE  # here: `apsam study` starts without it
-
-    outcome = point_outcome(rec)
-    if outcome in (None, AGREE):
-        return ""
-    sig, unc, tsig = rec.get("sigma"), rec.get("sigma_unc"), rec.get("truth_rightmost_sigma")
-    osc = rec.get("truth_osc_sigma")
-    parts = ["APSAM's verdict is not resolved (its own outcome: neither agreement nor "
-             "disagreement)"] if outcome == UNRESOLVED else []
-    if sig is not None and unc is not None and abs(sig) <= max(unc, 1e-12) * SIGNIFICANCE:
-        parts.append(f"|sigma| = {abs(sig):.3g} 1/s is within {SIGNIFICANCE:g} x its "
-                     f"uncertainty {unc:.2g} 1/s: below what the sweep resolves")
-    if tsig is not None and abs(tsig) < 0.05:
-        parts.append(f"the eigenvalue's |sigma| = {abs(tsig):.3g} 1/s is marginal")
-    if outcome == DISAGREE and sig is not None and tsig is not None and (sig > 0) == (tsig > 0):
-        parts.append("the critical pole has the eigenvalue's sign but the winding count differs")
-    if rec.get("truth_sigma") is not None and osc is not None and \
-            not rec.get("pole_is_rightmost_oscillatory"):
-        parts.append(f"the estimate follows another mode (sigma {rec['truth_sigma']:.3g}) "
-                     f"than the rightmost oscillatory eigenvalue ({osc:.3g})")
-    return "; ".join(parts) or "unexplained"
 
 
 # -- execution ---------------------------------------------------------------------------

@@ -83,6 +83,9 @@ class EstimationData:
         Relative noise on ``y``.
     candidates : ndarray of int
         Start sample indices for local root searches.
+    uncertainty : ndarray, shape (n, 2, 2), or None
+        Per-point relative errors of ``y`` (:mod:`apsam.noise`), used in place of
+        ``noise_rel`` where given.
     """
 
     freq_hz: np.ndarray
@@ -91,6 +94,7 @@ class EstimationData:
     grid: GridData
     noise_rel: float
     candidates: np.ndarray
+    uncertainty: np.ndarray | None = None
 
 
 def _seed_method(method: str) -> Callable[[EstimationData], CriticalPole | None]:
@@ -109,7 +113,8 @@ def _yfit(data: EstimationData) -> CriticalPole | None:
     """The ``"yfit"`` estimator: :func:`local_fit_estimate`, anchored on the local model's
     ``Im D = 0`` crossing (:func:`axis_anchor`)."""
     found = local_fit_estimate(data.freq_hz, data.y, data.d, grid=data.grid,
-                               candidates=data.candidates, noise_rel=data.noise_rel)
+                               candidates=data.candidates, noise_rel=data.noise_rel,
+                               uncertainty=data.uncertainty)
     if found is None:
         return None
     root, unc = found
@@ -130,7 +135,8 @@ DEFAULT = "yfit"
 
 def estimate_critical_pole(device, grid, *, form: str = "admittance", estimator: str = DEFAULT,
                            d: np.ndarray | None = None, crossings: list[Crossing] | None = None,
-                           noise_rel: float = 0.0) -> CriticalPole | None:
+                           noise_rel: float = 0.0, per_point: bool = False
+                           ) -> CriticalPole | None:
     """Estimate the critical zero of D(s) (the closed loop's critical pole).
 
     Parameters
@@ -150,6 +156,10 @@ def estimate_critical_pole(device, grid, *, form: str = "admittance", estimator:
         Axis crossings if already found (their intervals seed the "yfit" candidates).
     noise_rel : float
         Relative noise on the device entries, for the uncertainty (dimensionless, >= 0).
+    per_point : bool
+        Use the device's per-point errors (``device.uncertainty``, carried through the
+        inversion of an impedance and the selection of finite samples) for the uncertainty
+        in place of ``noise_rel``, when it has them.
 
     Returns
     -------
@@ -170,7 +180,8 @@ def estimate_critical_pole(device, grid, *, form: str = "admittance", estimator:
         return None
     data = EstimationData(freq_hz=y.freq_hz, y=np.array(y.matrix), d=d,
                           grid=_grid_data(grid, y, form), noise_rel=float(noise_rel),
-                          candidates=candidate_indices(y.freq_hz, d, crossings))
+                          candidates=candidate_indices(y.freq_hz, d, crossings),
+                          uncertainty=y.uncertainty if per_point else None)
     return ESTIMATORS[estimator](data)
 
 

@@ -161,7 +161,8 @@ def root_jacobian(freq_hz: np.ndarray, y: np.ndarray, grid: GridData, r: LocalRo
 
 
 def root_uncertainty(freq_hz: np.ndarray, y: np.ndarray, grid: GridData, r: LocalRoot,
-                     spec: FitSpec, noise_rel: float) -> tuple[float, float] | None:
+                     spec: FitSpec, noise_rel: float,
+                     uncertainty: np.ndarray | None = None) -> tuple[float, float] | None:
     """1-sigma uncertainty (real 1/s, imag rad/s) of a :class:`LocalRoot`, or None where the
     sensitivities cannot be computed (the method: ``docs/critical_pole.md``).
 
@@ -169,6 +170,11 @@ def root_uncertainty(freq_hz: np.ndarray, y: np.ndarray, grid: GridData, r: Loca
     ``level`` is the RMS of the complex relative error of an entry (:mod:`apsam.noise`), so
     each real and imaginary part of each sample has standard deviation ``level * |y| / sqrt 2``
     (entries that are exactly zero stay zero: they carry no relative noise).
+
+    With per-point errors ``uncertainty`` (``(n, 2, 2)``, :mod:`apsam.noise`) each entry of the
+    window has its own level ``u_ij``, raised by the factor ``level_fit / u_win`` where the
+    fit's relative residual exceeds the window's RMS level ``u_win`` (the local model's own
+    error acts as noise, as above).
     """
     dz_re, dz_im = root_jacobian(freq_hz, y, grid, r, spec)
     if not (np.isfinite(dz_re).all() and np.isfinite(dz_im).all()):
@@ -179,8 +185,14 @@ def root_uncertainty(freq_hz: np.ndarray, y: np.ndarray, grid: GridData, r: Loca
     n_par = 4 * (spec.num_degree + 1) + spec.den_degree
     dof = max(int(nonzero.sum()) - n_par, 1)
     level_fit = np.sqrt(np.sum(np.abs(resid[nonzero] / yw[nonzero]) ** 2) / dof)
-    level = max(noise_rel, float(level_fit))
-    scale2 = (level * np.abs(yw)) ** 2 / 2.0
+    if uncertainty is None:
+        level = max(noise_rel, float(level_fit))
+        scale2 = (level * np.abs(yw)) ** 2 / 2.0
+    else:
+        uw = np.asarray(uncertainty, dtype=float)[r.idx]
+        u_win = float(np.sqrt(np.mean(uw[nonzero] ** 2))) if nonzero.any() else 0.0
+        inflate = max(1.0, float(level_fit) / u_win) if u_win > 0 else 1.0
+        scale2 = (inflate * uw * np.abs(yw)) ** 2 / 2.0
     var_re = np.sum(scale2 * (dz_re.real**2 + dz_im.real**2))
     var_im = np.sum(scale2 * (dz_re.imag**2 + dz_im.imag**2))
     order = r.zero_lower - r.zero if np.isfinite(r.zero_lower) else complex(np.inf, np.inf)
@@ -208,7 +220,8 @@ def axis_anchor(model: LocalModel, w_guess: float) -> tuple[float, complex, floa
 
 def local_fit_estimate(freq_hz: np.ndarray, y: np.ndarray, d: np.ndarray, *,
                        grid: GridData, candidates: np.ndarray | None = None,
-                       noise_rel: float = 0.0, spec: FitSpec | None = None):
+                       noise_rel: float = 0.0, spec: FitSpec | None = None,
+                       uncertainty: np.ndarray | None = None):
     """The ``"yfit"`` estimator on plain arrays.
 
     Parameters
@@ -227,6 +240,8 @@ def local_fit_estimate(freq_hz: np.ndarray, y: np.ndarray, d: np.ndarray, *,
         Relative noise on the entries of ``y`` (dimensionless), for the uncertainty.
     spec : FitSpec, optional
         Window and degrees of the local fit.
+    uncertainty : ndarray, shape (n, 2, 2), optional
+        Per-point relative errors of ``y`` (:func:`root_uncertainty`); replaces ``noise_rel``.
 
     Returns
     -------
@@ -250,7 +265,7 @@ def local_fit_estimate(freq_hz: np.ndarray, y: np.ndarray, d: np.ndarray, *,
     if not roots:
         return None
     best = select_root(roots)
-    return best, root_uncertainty(freq_hz, y, grid, best, spec, noise_rel)
+    return best, root_uncertainty(freq_hz, y, grid, best, spec, noise_rel, uncertainty)
 
 
 #: Relative difference of ``|D(j Im z)|`` below which two tied roots count as equal in

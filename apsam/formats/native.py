@@ -12,6 +12,14 @@ metadata. A ``# frame = msd|dq|dq-lag|pn`` line (NPZ/MAT: a ``frame`` scalar) na
 the file is written in (:mod:`apsam.frames`; ``msd`` when absent): readers always return the
 MSD, writers write the frame asked for. Loading never executes anything from a file: NPZ is
 read with ``allow_pickle=False`` and no pickles are used anywhere.
+
+Optional columns ``u11, u12, u21, u22`` (after the data columns) carry the per-point rms
+relative error of each entry (:attr:`apsam.response.FrequencyResponse.uncertainty`; NPZ/MAT: an
+``uncertainty`` array, shape (n, 2, 2)); files without them read as before. Written in another
+frame, the errors are converted with the data: a frame change mixes entries, and the entries'
+absolute errors (``u |M|``, taken independent) are propagated in quadrature
+(:mod:`.frame_uncertainty`, re-exported here). The CSV's text layout (columns, metadata
+lines, parsing): :mod:`.native_csv`.
 """
 
 from __future__ import annotations
@@ -25,51 +33,23 @@ import numpy as np
 
 from .. import frames
 from ..errors import InputError
-from ..response import KINDS, FrequencyResponse
+from ..response import FrequencyResponse
+from .frame_uncertainty import uncertainty_from_msd, uncertainty_into_msd
+from .native_csv import (
+    U_COLUMNS,
+    _check_kind,
+    _check_meta_key,
+    _check_no_duplicate_rows,
+    _csv_columns_of,
+    _csv_lines,
+    _csv_text,
+    _csv_values,
+    _meta_text,
+    csv_columns,
+)
 
-_ENTRIES = ("11", "12", "21", "22")
-_PREFIX = {"admittance": "y", "impedance": "z"}
-
-
-def csv_columns(kind: str) -> list[str]:
-    """The CSV header for ``kind`` ("admittance" -> ``y11_re, ...``)."""
-    p = _PREFIX[kind]
-    return ["freq_hz"] + [f"{p}{e}_{part}" for e in _ENTRIES for part in ("re", "im")]
-
-
-def _meta_value(text: str):
-    try:
-        return json.loads(text)
-    except ValueError:
-        return text
-
-
-def _meta_text(value) -> str:
-    """One-line text of a metadata value that :func:`_meta_value` reads back unchanged.
-
-    A plain string is written as it is, unless reading it back would change it (it parses as
-    JSON, e.g. "50" or "true"; it has surrounding blanks or line breaks): then, like every
-    other value, it is written as JSON.
-    """
-    # splitlines() (used by the reader) also breaks at \f, \v, \x1c-\x1e, \x85, \u2028, ...;
-    # JSON escapes all of them (ensure_ascii)
-    if (isinstance(value, str) and value == value.strip() and len(value.splitlines()) <= 1
-            and _meta_value(value) == value):
-        return value
-    return json.dumps(value)
-
-
-def _check_meta_key(key, where: str) -> str:
-    text = str(key)
-    if not text or text != text.strip() or "=" in text or len(text.splitlines()) > 1:
-        raise InputError(f"{where}: metadata key {text!r} cannot be written as '# key = value'")
-    return text
-
-
-def _check_kind(kind: str, where: str) -> str:
-    if kind not in KINDS:
-        raise InputError(f"{where}: kind must be 'admittance' or 'impedance', got {kind!r}")
-    return kind
+# uncertainty_into_msd, uncertainty_from_msd, U_COLUMNS and csv_columns stay importable from
+# here (re-exported): they were defined in this module before the split
 
 
 def _f1_from(meta: dict, f1_hz: float | None, where: str) -> float:
@@ -132,6 +112,15 @@ def read_csv(path, *, f1_hz: float | None = None, frame: str | None = None
     if not rows:
         raise InputError(f"{where}: no data rows")
     values = _csv_values(rows, len(header[1]), wanted, index, where)
+    u = None
+    if len(wanted) > 9:
+        u = values[:, 9:].reshape(-1, 2, 2)
+        bad = np.argwhere(u < 0)
+        if bad.size:
+            r, c = bad[0][0], 2 * bad[0][1] + bad[0][2]
+            raise InputError(f"{where}, line {rows[r][0]}, column {U_COLUMNS[c]}: a relative "
+                             "error cannot be negative")
+        values = values[:, :9]
     f1 = _f1_from(meta, f1_hz, where)
     frame = _frame_from(meta, frame, where)
     # assign the parts (not re + 1j * im, which turns an imaginary -0.0 into +0.0)
@@ -141,106 +130,14 @@ def read_csv(path, *, f1_hz: float | None = None, frame: str | None = None
     matrix = matrix.reshape(-1, 2, 2)
     freq = values[:, 0]
     _check_no_duplicate_rows(freq, rows, where)
+    if u is not None and frame != "msd":
+        u = uncertainty_into_msd(freq, matrix, u, frame, f1)
     freq, matrix = _into_msd(freq, matrix, frame, f1, meta, where)
     meta.setdefault("source_file", str(path))
     try:
-        return FrequencyResponse(freq, matrix, f1_hz=f1, kind=kind, meta=meta)
+        return FrequencyResponse(freq, matrix, f1_hz=f1, kind=kind, meta=meta, uncertainty=u)
     except InputError as exc:
         raise InputError(f"{where}: {exc}") from None
-
-
-def _csv_text(path: Path) -> str:
-    """The file's text (UTF-8, a byte-order mark dropped); :class:`InputError` if unreadable."""
-    try:
-        return path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text (UTF-8) CSV file") from None
-
-
-def _csv_lines(text: str, where: str):
-    """``(meta, (header line number, header cells), [(line number, cells), ...])`` of a CSV
-    text: ``# key = value`` lines before the header are the metadata, other comment lines
-    and blank lines are skipped."""
-    meta: dict = {}
-    header = None
-    rows: list[tuple[int, list[str]]] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        if line.startswith("#"):
-            if header is None and "=" in line:
-                key, _, value = line[1:].partition("=")
-                meta[key.strip()] = _meta_value(value.strip())
-            continue
-        cells = [c.strip() for c in line.split(",")]
-        if header is None:
-            header = (lineno, cells)
-        else:
-            rows.append((lineno, cells))
-    if header is None:
-        raise InputError(f"{where}: no header line (expected 'freq_hz,y11_re,...')")
-    return meta, header, rows
-
-
-def _csv_columns_of(header, meta: dict, where: str):
-    """``(kind, wanted columns, {column: index in the header})`` from the header (``y11_re``:
-    admittance, ``z11_re``: impedance), checked against a ``# kind`` line (popped)."""
-    hline, names = header
-    lowered = [n.lower() for n in names]
-    if "y11_re" in lowered:
-        kind = "admittance"
-    elif "z11_re" in lowered:
-        kind = "impedance"
-    else:
-        raise InputError(f"{where}, line {hline}: missing column 'y11_re' (or 'z11_re')")
-    if "kind" in meta:
-        declared = _check_kind(str(meta.pop("kind")), where)
-        if declared != kind:
-            raise InputError(f"{where}: '# kind = {declared}' contradicts the {kind} columns")
-    wanted = csv_columns(kind)
-    index = {}
-    for col in wanted:
-        if col not in lowered:
-            raise InputError(f"{where}, line {hline}: missing column '{col}'")
-        index[col] = lowered.index(col)
-    return kind, wanted, index
-
-
-def _csv_values(rows, n_names: int, wanted: list[str], index: dict[str, int],
-                where: str) -> np.ndarray:
-    """The ``wanted`` columns of the data rows as finite floats, shape (rows, columns);
-    :class:`InputError` naming line and column of a short row or a bad cell."""
-    values = np.empty((len(rows), len(wanted)))
-    for r, (lineno, cells) in enumerate(rows):
-        if len(cells) != n_names:
-            raise InputError(
-                f"{where}, line {lineno}: {len(cells)} cells, the header has {n_names}"
-            )
-        for c, col in enumerate(wanted):
-            cell = cells[index[col]]
-            try:
-                v = float(cell)
-            except ValueError:
-                raise InputError(
-                    f"{where}, line {lineno}, column {col}: {cell!r} is not a number"
-                ) from None
-            if not np.isfinite(v):
-                raise InputError(f"{where}, line {lineno}, column {col}: value is {cell}")
-            values[r, c] = v
-    return values
-
-
-def _check_no_duplicate_rows(freq: np.ndarray, rows, where: str) -> None:
-    """Raise :class:`InputError` naming the two lines of the first duplicate frequency."""
-    order = np.argsort(freq, kind="stable")
-    same = np.flatnonzero(np.diff(freq[order]) == 0)
-    if same.size:
-        first, second = sorted((rows[order[same[0]]][0], rows[order[same[0] + 1]][0]))
-        raise InputError(f"{where}, lines {first} and {second}: duplicate frequency "
-                         f"{freq[order[same[0]]]:g} Hz")
 
 
 def _first_duplicate(freq: np.ndarray):
@@ -268,7 +165,8 @@ def write_csv(response: FrequencyResponse, path, *, overwrite: bool = False,
               frame: str = "msd") -> Path:
     """Write ``response`` as CSV, metadata as ``# key = value`` lines.
 
-    Values are written with 17 significant digits, so a read returns the same numbers.
+    Values are written with 17 significant digits, so a read returns the same numbers; a
+    per-point uncertainty adds the columns ``u11, u12, u21, u22`` (module docstring).
     ``frame`` (default ``msd``) is the frame written (a ``# frame`` line says which; for dq
     frames ``freq_hz`` is the dq frequency, for pn the injection frequency).
     """
@@ -281,12 +179,16 @@ def write_csv(response: FrequencyResponse, path, *, overwrite: bool = False,
         if key in ("f1_hz", "kind", "frame"):
             continue
         lines.append(f"# {_check_meta_key(key, str(path))} = {_meta_text(value)}")
-    lines.append(",".join(csv_columns(response.kind)))
+    has_u = response.uncertainty is not None
+    lines.append(",".join(csv_columns(response.kind) + (list(U_COLUMNS) if has_u else [])))
     m = matrix.reshape(-1, 4)
-    body = np.empty((freq.size, 9))
+    body = np.empty((freq.size, 13 if has_u else 9))
     body[:, 0] = freq
-    body[:, 1::2] = m.real
-    body[:, 2::2] = m.imag
+    body[:, 1:9:2] = m.real
+    body[:, 2:9:2] = m.imag
+    if has_u:
+        u = response.uncertainty if frame == "msd" else uncertainty_from_msd(response, frame)
+        body[:, 9:] = u.reshape(-1, 4)
     for row in body:
         lines.append(",".join(repr(float(v)) for v in row))
     _atomic_write_text(path, "\n".join(lines) + "\n")
@@ -315,9 +217,18 @@ def write_npz(response: FrequencyResponse, path, *, overwrite: bool = False,
         kind=np.str_(response.kind),
         frame=np.str_(frame),
         meta=np.str_(json.dumps(dict(response.meta))),
+        **_uncertainty_array(response, frame),
     )
     os.replace(tmp, path)
     return path
+
+
+def _uncertainty_array(response: FrequencyResponse, frame: str) -> dict:
+    """``{"uncertainty": (n, 2, 2)}`` in ``frame`` when the response has one, else ``{}``."""
+    if response.uncertainty is None:
+        return {}
+    u = response.uncertainty if frame == "msd" else uncertainty_from_msd(response, frame)
+    return {"uncertainty": np.asarray(u, dtype=float)}
 
 
 def _scalar(arrays, name, where):
@@ -360,11 +271,25 @@ def _from_arrays(arrays, where: str, f1_hz: float | None,
     if "frame" in arrays:
         meta["frame"] = str(_scalar(arrays, "frame", where))
     frame = _frame_from(meta, frame, where)
+    u = None
+    if "uncertainty" in arrays:
+        u = np.asarray(arrays["uncertainty"])
+        if not np.issubdtype(u.dtype, np.number) or np.iscomplexobj(u):
+            raise InputError(f"{where}: 'uncertainty' is not a real numeric array")
+        if u.shape != (freq.size, 2, 2):
+            raise InputError(f"{where}: 'uncertainty' must have shape ({freq.size}, 2, 2), "
+                             f"got {u.shape}")
+        if not (np.isfinite(u).all() and (u >= 0).all()):
+            raise InputError(f"{where}: 'uncertainty' has a negative or non-finite value")
+        u = u.astype(float)
     if matrix.ndim == 3 and matrix.shape[1:] == (2, 2) and matrix.shape[0] == freq.size:
+        if u is not None and frame != "msd":
+            u = uncertainty_into_msd(freq, matrix, u, frame, float(f1_hz))
         freq, matrix = _into_msd(freq, matrix, frame, float(f1_hz), meta, where)
     meta.setdefault("source_file", where)
     try:
-        return FrequencyResponse(freq, matrix, f1_hz=f1_hz, kind=kind, meta=meta)
+        return FrequencyResponse(freq, matrix, f1_hz=f1_hz, kind=kind, meta=meta,
+                                 uncertainty=u)
     except InputError as exc:
         raise InputError(f"{where}: {exc}") from None
 
@@ -408,6 +333,7 @@ def write_mat(response: FrequencyResponse, path, *, overwrite: bool = False,
             "kind": response.kind,
             "frame": frame,
             "meta": json.dumps(dict(response.meta)),
+            **_uncertainty_array(response, frame),
         },
     )
     return path
@@ -428,11 +354,12 @@ def read_mat(path, *, f1_hz: float | None = None, frame: str | None = None
     except Exception as exc:  # scipy raises several types for a bad file
         raise InputError(f"{where}: not a readable .mat file ({exc})") from None
     arrays = {k: v for k, v in data.items() if not k.startswith("__")}
-    if "matrix" in arrays:
-        m = np.asarray(arrays["matrix"])
-        if m.ndim == 2 and m.shape == (2, 2):
-            m = m.reshape(1, 2, 2)
-        arrays["matrix"] = m
+    for key in ("matrix", "uncertainty"):
+        if key in arrays:
+            m = np.asarray(arrays[key])
+            if m.ndim == 2 and m.shape == (2, 2):
+                m = m.reshape(1, 2, 2)
+            arrays[key] = m
     return _from_arrays(arrays, where, f1_hz, frame)
 
 

@@ -7,7 +7,10 @@ row-major; q lags d. A one-port AC scan (``f PCC-1_d PCC-1_q``) is what :func:`r
 reads. Its frame conversions ``<name>_dq_leading.txt`` (header ``f dd dq qd qq``) read as dq
 with q leading; the others (``f alpha beta``, ``f pp pn np nn`` of its MSD and pn
 conversions, whose frequency column differs between them, ``f theta2P ...``) and scans of
-several ports are refused, each with a line that says what the file is.
+several ports are refused, each with a line that says what the file is. A scan of several AC
+ports (a network's, e.g. Z-tool's 4x4 two-port line admittance) is read by
+:func:`read_ztool_multiport` for :mod:`apsam.network.files` (``apsam assess-network
+--network-scan``); a DC terminal (Z-tool's 3x3 AC/DC files) is not.
 """
 
 from __future__ import annotations
@@ -75,7 +78,8 @@ def _refuse_multiport(where: str, signals: list[str]) -> None:
     raise InputError(f"{where}: {what}: apsam assess takes one AC port (a 2\u00d72 dq scan, "
                      "header 'f <block>_d <block>_q'); one port's 2\u00d72 block is its admittance "
                      "with the other ports short-circuited, not what the network sees, so apsam "
-                     "picks none: scan that port on its own")
+                     "picks none: scan that port on its own (an AC multi-port scan of a network "
+                     "is read by apsam assess-network --network-scan)")
 
 
 def read_ztool(path, sheet: str | None = None) -> RawScan:
@@ -128,12 +132,61 @@ def _complex_rows(rows, where: str) -> np.ndarray:
             raise InputError(f"{where}, row {lineno}: {len(cells)} cells, a Z-tool row of a "
                              "one-port scan has 5 (f, dd, dq, qd, qq)")
         for c, cell in enumerate(cells):
-            try:
-                v = parse_complex(cell)
-            except ValueError:
-                raise InputError(f"{where}, row {lineno}, column {cols[c]}: {cell!r} is not a "
-                                 "complex number") from None
-            if not (np.isfinite(v.real) and np.isfinite(v.imag)):
-                raise InputError(f"{where}, row {lineno}, column {cols[c]}: value is {cell}")
-            values[r, c] = v
+            values[r, c] = _cell_value(cell, f"{where}, row {lineno}, column {cols[c]}")
     return values
+
+
+def read_ztool_multiport(path) -> tuple[np.ndarray, np.ndarray, list[str], str]:
+    """``(freq_dq_hz, matrix, ports, where)`` of a Z-tool scan of ``p >= 1`` AC ports: the
+    header ``f <blockA>_d <blockA>_q <blockB>_d <blockB>_q ...``, rows of ``1 + (2p)^2``
+    complex literals, the ``2p x 2p`` admittance row-major (current into the subsystem), dq
+    with q lagging at every port, at the dq frequency ``f`` (Hz). The multi-port path of
+    :func:`apsam.network.files.read_multiport` (the 2x2 scans of :func:`read_ztool` are a
+    device's; these, e.g. Z-tool's 4x4 two-port line admittances, a network's). A DC
+    terminal (Z-tool's 3x3 AC/DC files) is refused: the MSD of a DC port is not defined here.
+
+    Raises
+    ------
+    InputError
+        Not this layout (one line naming the file, row and column).
+    """
+    where, _comments, lines = _source_lines(Path(path), None)
+    if len(lines) < 2:
+        raise InputError(f"{where}: {'no data rows' if lines else 'no header line'}")
+    (hline, names), rows = lines[0], lines[1:]
+    if not names or names[0].lower() != "f":
+        raise InputError(f"{where}, row {hline}: a Z-tool header starts with 'f'")
+    ports = _ports(names[1:])
+    if ports is None or any(axes != ["d", "q"] for _, axes in ports):
+        kind = "with a DC terminal" if ports is not None else "not <block>_d, <block>_q"
+        raise InputError(f"{where}, row {hline}: a Z-tool multi-port scan names <block>_d, "
+                         f"<block>_q per AC port (this one is {kind}: "
+                         f"{', '.join(names[1:5])}{', ...' if len(names) > 5 else ''})")
+    n = 2 * len(ports)
+    values = np.empty((len(rows), 1 + n * n), dtype=complex)
+    for r, (lineno, cells) in enumerate(rows):
+        if len(cells) != 1 + n * n:
+            raise InputError(f"{where}, row {lineno}: {len(cells)} cells, a Z-tool row of "
+                             f"{len(ports)} AC ports has {1 + n * n}")
+        for c, cell in enumerate(cells):
+            values[r, c] = _cell_value(cell, f"{where}, row {lineno}, cell {c + 1}")
+    f = values[:, 0]
+    bad = np.flatnonzero(f.imag != 0)
+    if bad.size:
+        raise InputError(f"{where}, row {rows[bad[0]][0]}, column f: the frequency has an "
+                         "imaginary part")
+    freq = f.real.copy()
+    _check_increasing(freq, [ln for ln, _ in rows], where, "f")
+    return freq, values[:, 1:].reshape(-1, n, n), [p for p, _ in ports], where
+
+
+def _cell_value(cell: str, at: str) -> complex:
+    """A Z-tool cell as a finite complex number; ``at`` names the file, row and column for
+    the one-line error."""
+    try:
+        v = parse_complex(cell)
+    except ValueError:
+        raise InputError(f"{at}: {cell!r} is not a complex number") from None
+    if not (np.isfinite(v.real) and np.isfinite(v.imag)):
+        raise InputError(f"{at}: value is {cell}")
+    return v

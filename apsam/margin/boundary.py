@@ -101,7 +101,9 @@ def _sigma_boundary(a: _Point, b: _Point, y: FrequencyResponse, family: GridFami
     spec = FitSpec(samples=len(root.idx))
     with _warnings.catch_warnings():
         _warnings.simplefilter("ignore", RuntimeWarning)
-        u = root_uncertainty(prep.freq_hz, prep.y, prep.grid, root, spec, noise_rel)
+        # per-point errors (prep.u), when the data carry them, in place of noise_rel: the
+        # boundary's uncertainty is then theirs carried to sigma, over the slope d sigma/d p
+        u = root_uncertainty(prep.freq_hz, prep.y, prep.grid, root, spec, noise_rel, prep.u)
     if u is not None and slope != 0 and np.isfinite(slope):
         unc = float(u[0] / abs(slope))
     if rhp_below == rhp_above:

@@ -64,9 +64,11 @@ TWO_PI = 2.0 * np.pi
 
 
 def margin(device: FrequencyResponse, family: GridFamily, lo: float, hi: float, *,
-           form: str = "admittance", noise_rel: float = 0.0, counter: str = "winding",
+           form: str = "admittance", noise_rel: float | None = None,
+           counter: str = "winding",
            points: int = DEFAULT_POINTS,
-           max_points: int = DEFAULT_MAX_POINTS, log: bool | None = None) -> MarginResult:
+           max_points: int = DEFAULT_MAX_POINTS, log: bool | None = None,
+           use_uncertainty: bool = False) -> MarginResult:
     """The critical pole's locus and the stability boundaries as one grid parameter moves.
 
     Parameters
@@ -79,9 +81,13 @@ def margin(device: FrequencyResponse, family: GridFamily, lo: float, hi: float, 
         The range of p (the family's unit).
     form : {"admittance", "impedance"}
         Which D (:mod:`apsam.determinant`).
-    noise_rel : float
+    noise_rel : float, optional
         Declared relative noise of the scan (1 sd): widens the count's ambiguity bands and
-        enters the boundaries' uncertainties (with the local fits' own residuals).
+        enters the boundaries' uncertainties (with the local fits' own residuals). None
+        (default): 0 (no noise declared), or with ``use_uncertainty`` the scan's per-point
+        errors (``device.uncertainty``) when it has them, which then also give the locus its
+        error bars (``real_uncertainty``, ``imag_uncertainty``). A declared value sets the
+        per-point errors aside.
     counter : {"winding", "assess"}
         How the RHP count is read at each p: ``"winding"`` (default), the winding of D as
         :func:`winding_count` reads it; ``"assess"``, the full :func:`apsam.assess.assess`
@@ -93,6 +99,8 @@ def margin(device: FrequencyResponse, family: GridFamily, lo: float, hi: float, 
         on top and costs local fits only).
     log : bool, optional
         Geometric spacing; default: when ``lo > 0`` and ``hi / lo >= 10``.
+    use_uncertainty : bool
+        Use the scan's per-point errors (off by default, as in :func:`apsam.assess.assess`).
 
     Returns
     -------
@@ -103,13 +111,11 @@ def margin(device: FrequencyResponse, family: GridFamily, lo: float, hi: float, 
     InputError
         Bad range (:meth:`GridFamily.check_range`), form, noise or point counts.
     """
-    family.check_range(lo, hi)
-    if form not in FORMS:
-        raise InputError(f"form must be 'admittance' or 'impedance', got {form!r}")
-    if counter not in COUNTERS:
-        raise InputError(f"counter must be one of {', '.join(COUNTERS)}, got {counter!r}")
-    _check_margin_arguments(family, lo, hi, form, counter, noise_rel, points, max_points)
-    y = _device_admittance(device)
+    _check_margin_arguments(family, lo, hi, form, counter,
+                            0.0 if noise_rel is None else noise_rel, points, max_points)
+    y = _scan_admittance(device, noise_rel if use_uncertainty else 0.0)
+    per_point = y.uncertainty is not None
+    noise_rel = 0.0 if noise_rel is None else float(noise_rel)
     f1 = y.f1_hz
     log = (lo > 0 and hi / lo >= 10) if log is None else bool(log)
     to_u, from_u = _coord(log)
@@ -123,13 +129,7 @@ def margin(device: FrequencyResponse, family: GridFamily, lo: float, hi: float, 
         notes.append(f"the refinement stopped at {max_points} values of {family.name}: "
                      "raise the maximum for a finer locus")
 
-    p_arr = np.array([q.p for q in pts])
-    zeros = np.array([q.zero for q in pts], dtype=complex)
-    real = zeros.real.copy()
-    imag = np.array([_reported(z, p, y, family).imag for z, p in zip(zeros, p_arr,
-                                                                       strict=True)])
-    boundaries = [b if not np.isfinite(b.zero) else dataclasses.replace(
-        b, zero=_reported(b.zero, b.value, y, family)) for b in boundaries]
+    p_arr, real, imag, boundaries = _reported_locus(pts, boundaries, y, family)
     rhp = np.array([q.rhp for q in pts], dtype=int)
     _locus_notes(pts, family, notes)
     closest = None
@@ -142,7 +142,40 @@ def margin(device: FrequencyResponse, family: GridFamily, lo: float, hi: float, 
                         rhp=rhp, window=np.array([q.window for q in pts], dtype=int),
                         boundaries=tuple(boundaries), operating=family.operating,
                         closest=closest, warnings=tuple(notes), trajectories=trajectories,
-                        f1_hz=float(f1))
+                        f1_hz=float(f1), **_locus_uncertainty(pts, per_point))
+
+
+def _scan_admittance(device: FrequencyResponse, noise_rel: float | None) -> FrequencyResponse:
+    """The scan as an admittance; a declared ``noise_rel`` sets its per-point errors aside."""
+    y = _device_admittance(device)
+    if noise_rel is not None and y.uncertainty is not None:
+        y = y.replace(uncertainty=None)  # a declared level replaces the per-point errors
+    return y
+
+
+def _reported_locus(pts: list[_Point], boundaries, y: FrequencyResponse, family: GridFamily):
+    """``(p, real, imag, boundaries)`` of the evaluated locus, each zero (and each boundary's
+    zero) on the member of its mirror pair :func:`apsam.assess.assess` reports
+    (:func:`_reported`)."""
+    p_arr = np.array([q.p for q in pts])
+    zeros = np.array([q.zero for q in pts], dtype=complex)
+    real = zeros.real.copy()
+    imag = np.array([_reported(z, p, y, family).imag for z, p in zip(zeros, p_arr,
+                                                                       strict=True)])
+    boundaries = [b if not np.isfinite(b.zero) else dataclasses.replace(
+        b, zero=_reported(b.zero, b.value, y, family)) for b in boundaries]
+    return p_arr, real, imag, boundaries
+
+
+def _locus_uncertainty(pts, per_point: bool) -> dict:
+    """The locus' error bars from per-point errors (``{}`` without them): the critical zero's
+    one-sigma (real 1/s, imag rad/s) at each evaluated p, NaN where none was computed."""
+    if not per_point:
+        return {}
+    unc = [q.uncertainty if q.uncertainty is not None else (np.nan, np.nan) for q in pts]
+    return {"real_uncertainty": np.array([u[0] for u in unc], dtype=float),
+            "imag_uncertainty": np.array([u[1] for u in unc], dtype=float),
+            "noise_model": "per-point"}
 
 
 def _check_margin_arguments(family: GridFamily, lo: float, hi: float, form: str, counter: str,

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..critical_pole.local_fit import FitSpec, GridData
-from ..critical_pole.yfit import LocalRoot, candidate_indices, local_root
+from ..critical_pole.yfit import LocalRoot, candidate_indices, local_root, root_uncertainty
 from ..response import FREQ_ATOL_HZ, FrequencyResponse
 from .family import GridFamily
 
@@ -42,6 +42,7 @@ class _Prepared:
     freq_hz: np.ndarray
     y: np.ndarray
     grid: GridData
+    u: np.ndarray | None = None  # per-point relative errors of y (apsam.noise), if any
 
 
 def _device_admittance(device: FrequencyResponse) -> FrequencyResponse:
@@ -60,13 +61,14 @@ def _prepare(y: FrequencyResponse, grid, form: str) -> _Prepared:
     for fp in poles_hz:
         keep &= np.abs(y.freq_hz - fp) > FREQ_ATOL_HZ
     f, m = y.freq_hz[keep], np.array(y.matrix[keep])
+    u = None if y.uncertainty is None else np.array(y.uncertainty[keep])
     exact = getattr(grid, "impedance_at", None)
     gd = GridData(
         form=form, z_at=None if exact is None else (lambda s: exact(s, f1)),
         z_samples=None if exact is not None else grid.impedance(f, f1),
         axis_poles_s=tuple(1j * TWO_PI * float(p) for p in poles_hz)
         if form == "admittance" else ())
-    return _Prepared(f, m, gd)
+    return _Prepared(f, m, gd, u)
 
 
 def _mirror(z: complex, f1_hz: float) -> complex:
@@ -148,10 +150,13 @@ def winding_count(y: FrequencyResponse, grid, form: str = "admittance",
     grid : SeriesRLC or similar
     form : {"admittance", "impedance"}
     noise_rel : float
-        Relative noise of the device entries (1 sd).
+        Relative noise of the device entries (1 sd); not used where ``y`` carries per-point
+        errors (``y.uncertainty``): D's noise is then from them
+        (:func:`apsam.noise.d_noise_per_point`) and ``noise`` their reference level.
     """
     from ..assess import axis_pole_alphas, axis_pole_factor, d_noise_std, impedance_form_correction
     from ..determinant import determinant_from_matrices
+    from ..noise import d_noise_per_point, reference_level
     from ..winding import crossings as cr
     from ..winding import idta
 
@@ -161,6 +166,7 @@ def winding_count(y: FrequencyResponse, grid, form: str = "admittance",
     for fp in poles:
         keep &= np.abs(y.freq_hz - fp) > FREQ_ATOL_HZ
     f, m = y.freq_hz[keep], np.asarray(y.matrix)[keep]
+    u = None if y.uncertainty is None else np.asarray(y.uncertainty)[keep]
     z = grid.impedance(f, f1)
     d_raw = determinant_from_matrices(z, m, form)
     factor = np.ones(f.size, dtype=complex)
@@ -173,13 +179,17 @@ def winding_count(y: FrequencyResponse, grid, form: str = "admittance",
              for c in idta.crossings(f_ref, d_ref)]
     types = np.array([c.type for c in cross], dtype=int)
     wind = idta.winding(f_ref, d_ref, types, f1)
-    noise = noise_rel * d_noise_std(z, m, form) * np.abs(factor) if noise_rel > 0 else None
+    if u is not None:
+        noise = d_noise_per_point(z, m, form, u) * np.abs(factor)
+        noise_rel = reference_level(m, u)
+    else:
+        noise = noise_rel * d_noise_std(z, m, form) * np.abs(factor) if noise_rel > 0 else None
     resolved = bool(wind.converged and not (types == 0).any() and not np.any(d == 0)
                     and not idta.level_skips(types).size
                     and not cr.ambiguous_intervals(f, d, noise))
     rhp = int(wind.rhp_zeros)
     if form == "impedance":
-        zeros, _, _ = impedance_form_correction(f, z, m, f1, noise_rel)
+        zeros, _, _ = impedance_form_correction(f, z, m, f1, noise_rel, u)
         if zeros is None:
             resolved = False
         else:
@@ -218,6 +228,9 @@ class _Point:
     freq_hz: np.ndarray
     d: np.ndarray
     noise: float
+    #: (real 1/s, imag rad/s) one-sigma uncertainty of ``zero`` from per-point errors, when
+    #: the data carry them (:func:`apsam.critical_pole.yfit.root_uncertainty`)
+    uncertainty: tuple[float, float] | None = None
 
 
 #: How the RHP count at each p is read: the winding of D (fast) or the full assessment.
@@ -235,20 +248,27 @@ def _evaluate(p: float, y: FrequencyResponse, family: GridFamily, seeds, form: s
         if counter == "assess":
             from ..assess import assess  # the full verdict (model route, GNC) at every p
 
-            a = assess(y, grid, form=form, noise_rel=noise_rel)
+            # per-point errors, when the data carry them, are the assessment's noise model
+            a = assess(y, grid, form=form,
+                       noise_rel=None if y.uncertainty is not None else noise_rel)
             rhp = -1 if a.rhp_zeros is None else int(a.rhp_zeros)  # -1: not readable
             ok = bool(a.resolved)
         prep = _prepare(y, grid, form)
         roots = global_roots(prep, wc.d_raw, wc.crossings) + continued_roots(prep, seeds,
                                                                             y.f1_hz)
-    best = _rightmost(roots)
+        best = _rightmost(roots)
+        unc = None
+        if best is not None and prep.u is not None:
+            # the locus' error bars: the critical zero's sigma from the per-point errors
+            unc = root_uncertainty(prep.freq_hz, prep.y, prep.grid, best,
+                                   FitSpec(samples=len(best.idx)), noise, prep.u)
     zero, window = complex(np.nan, np.nan), 0
     if best is not None:
         zero, window = complex(best.zero), len(best.idx)
     found = bool(np.isfinite(zero))
     consistent = found and (rhp < 0 or (zero.real > 0) == (rhp > 0))
     return _Point(float(p), zero, rhp, bool(ok and consistent), window, ok,
-                  np.asarray(wc.freq_hz), np.asarray(wc.d), noise)
+                  np.asarray(wc.freq_hz), np.asarray(wc.d), noise, unc)
 
 
 # --------------------------------------------------------------------------------------------

@@ -124,6 +124,11 @@ class MarginResult:
     f1_hz : float
     white_box : EigenMargin or None
         The white-box side, when computed.
+    real_uncertainty, imag_uncertainty : ndarray or None
+        One-sigma uncertainty of the critical zero at each p (1/s, rad/s) from the scan's
+        per-point errors (None without them; NaN where none was computed).
+    noise_model : str
+        ``"per-point"`` when the scan's own error bars were used, else ``"declared"``.
     """
 
     parameter: str
@@ -142,6 +147,9 @@ class MarginResult:
     trajectories: tuple = ()
     f1_hz: float = 50.0
     white_box: EigenMargin | None = None
+    real_uncertainty: np.ndarray | None = None
+    imag_uncertainty: np.ndarray | None = None
+    noise_model: str = "declared"
 
     def nearest_boundary(self) -> Boundary | None:
         """The boundary nearest the operating value (the first one without it)."""
@@ -180,6 +188,12 @@ class MarginResult:
         if self.white_box is not None:
             out["white_box"] = self.white_box.to_json(self._lower_at(self.white_box.p),
                                                       self.f1_hz)
+        if self.real_uncertainty is not None:
+            # added keys only with per-point errors: the JSON of a scan without them is as it
+            # was
+            out["locus"]["real_uncertainty"] = _floats(self.real_uncertainty)
+            out["locus"]["imag_uncertainty"] = _floats(self.imag_uncertainty)
+            out["noise_model"] = self.noise_model
         return out
 
     def _lower_at(self, p: np.ndarray) -> np.ndarray:

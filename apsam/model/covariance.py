@@ -88,13 +88,19 @@ class FitCovariance:
     fit : VectorFit
         The fit (default relative weights ``1 / ||h_k||``, as :func:`fit_response` uses).
     noise_rel : float
-        Declared or estimated relative noise (:mod:`apsam.noise`).
+        Declared or estimated relative noise (:mod:`apsam.noise`); with ``weight``, the size
+        of every sample's weighted error.
+    weight : ndarray, shape (k,), optional
+        The fit's weights (default relative ``1 / ||h_k||``); :func:`apsam.noise.fit_weights`
+        for per-point errors, which make the weighted error ``noise_rel`` at every sample.
     """
 
-    def __init__(self, s: np.ndarray, h: np.ndarray, fit: VectorFit, noise_rel: float):
+    def __init__(self, s: np.ndarray, h: np.ndarray, fit: VectorFit, noise_rel: float,
+                 weight: np.ndarray | None = None):
         s = np.asarray(s, dtype=complex)
         flat = np.asarray(h, dtype=complex).reshape(s.size, -1)
-        weight = 1.0 / np.maximum(np.linalg.norm(flat, axis=1), 1e-300)
+        if weight is None:
+            weight = 1.0 / np.maximum(np.linalg.norm(flat, axis=1), 1e-300)
         self.fit = fit
         jac = model_derivatives(s, fit) * weight[:, None, None]
         jac = np.swapaxes(jac, 1, 2).reshape(-1, jac.shape[1])

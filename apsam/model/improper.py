@@ -43,7 +43,8 @@ def grows(slopes: tuple[float, float]) -> bool:
     return bool(np.isfinite(lo) and np.isfinite(hi) and max(lo, hi) > GROWTH_SLOPE)
 
 
-def device_fit(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, noise_rel: float):
+def device_fit(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, noise_rel: float,
+               weight: np.ndarray | None = None):
     """The device fit (:func:`apsam.model.order.fit_device`), proper or with the ``s E``
     term, chosen by the data.
 
@@ -68,6 +69,8 @@ def device_fit(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, noise_rel: 
     ``Z`` model would be wrong exactly where D's count depends on it; the grid side,
     ``Z_grid = R + s L``, would then be the improper term.
 
+    ``weight``: per-sample weights of every fit (:func:`apsam.model.order.fit_device`).
+
     Returns
     -------
     (best, companion, converged) : as :func:`apsam.model.order.fit_device`
@@ -77,11 +80,12 @@ def device_fit(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, noise_rel: 
     """
     lo, hi = end_growth(freq_hz, y_msd, f1_hz)
     if not grows((lo, hi)):
-        return fit_device(freq_hz, y_msd, f1_hz, noise_rel), False, ""
-    imp = fit_device(freq_hz, y_msd, f1_hz, noise_rel, improper=True)
+        return fit_device(freq_hz, y_msd, f1_hz, noise_rel, weight=weight), False, ""
+    imp = fit_device(freq_hz, y_msd, f1_hz, noise_rel, improper=True, weight=weight)
     # the proper fit only as far as the improper one's order: beyond it, it has lost anyway
     # (and exact growing data drive its rise to 40 poles: 2-20 s of CPU)
-    proper = fit_device(freq_hz, y_msd, f1_hz, noise_rel, max_poles=imp[0].n_poles)
+    proper = fit_device(freq_hz, y_msd, f1_hz, noise_rel, max_poles=imp[0].n_poles,
+                        weight=weight)
     bp, bi = proper[0], imp[0]
     if imp[2] and proper[2]:
         take = bi.n_poles <= bp.n_poles

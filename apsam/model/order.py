@@ -85,8 +85,8 @@ def residual_structure(s_dq: np.ndarray, h_dq: np.ndarray, fit: VectorFit) -> fl
 
 
 def fit_device(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
-               noise_rel: float, *, improper: bool = False, max_poles: int | None = None
-               ) -> tuple[VectorFit, VectorFit, bool]:
+               noise_rel: float, *, improper: bool = False, max_poles: int | None = None,
+               weight: np.ndarray | None = None) -> tuple[VectorFit, VectorFit, bool]:
     """The device model of the lowest order in :data:`ORDERS` that fits to the noise.
 
     The order rises until the residual reaches the target, or stops improving (two
@@ -101,7 +101,9 @@ def fit_device(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
     starting poles (for the zeros' sensitivity to the fit), and whether the residual reached
     the target. With ``improper`` every fit has the ``s E`` term (a response that grows like
     ``s``: a device with a shunt capacitor, :mod:`apsam.model.route`); ``max_poles`` ends
-    the rise there (a comparison with another fit of that order).
+    the rise there (a comparison with another fit of that order). ``weight`` (per sample,
+    default relative ``1 / ||H_k||``) is every fit's (:func:`apsam.noise.fit_weights` for data
+    with per-point errors).
     """
     s_dq = 1j * TWO_PI * (np.asarray(freq_hz, dtype=float) - f1_hz)
     h = msd_to_dq(np.asarray(y_msd, dtype=complex))
@@ -114,17 +116,17 @@ def fit_device(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
             break
         if max_poles is not None and n > max_poles and fits:
             break
-        fits.append(fit_response(s_dq, h, n, improper=improper))
+        fits.append(fit_response(s_dq, h, n, improper=improper, weight=weight))
         if fits[-1].rms_rel <= target:
             if noise_rel < WHITE_NOISE_MIN:
                 break
-            fits[-1], z_now = _whitest_at_target(s_dq, h, fits[-1], target, improper)
+            fits[-1], z_now = _whitest_at_target(s_dq, h, fits[-1], target, improper, weight)
             structure[len(fits) - 1] = z_now
             z = list(structure.values())
             if z[-1] <= WHITE_Z or (len(z) >= 2 and z[-1] > STRUCTURE_GAIN * z[-2]):
                 break
             continue
-        fits[-1] = _settled_short_of_target(s_dq, h, fits[-1], target, improper)
+        fits[-1] = _settled_short_of_target(s_dq, h, fits[-1], target, improper, weight)
         if not fits[-1].settled:
             # a relocation that does not settle is chaotic (Z-tool's scan at 24-40 poles:
             # poles moving by 10-90 % a step after 60 steps, 4-16 reflected from the RHP a
@@ -148,19 +150,20 @@ def fit_device(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
     # companion's zeros differ by its stage of the iteration, not by what the data allow);
     # not for a scan no model of moderate order follows, where the poles never settle
     companion = fit_response(s_dq, h, best.n_poles, poles=start, improper=improper,
-                             max_iterations=SETTLE_ITERATIONS if converged else None)
+                             max_iterations=SETTLE_ITERATIONS if converged else None,
+                             weight=weight)
     return best, companion, converged
 
 
 def _whitest_at_target(s_dq, h, fit: VectorFit, target: float,
-                       improper: bool = False) -> tuple[VectorFit, float]:
+                       improper: bool = False, weight=None) -> tuple[VectorFit, float]:
     """A fit at target and its :func:`residual_structure`; when that is not white, the
     relocation may not have settled (a saddle of noisy data): it goes on from where it
     stopped before the order is blamed, and the continuation is kept if it is whiter."""
     z_now = residual_structure(s_dq, h, fit)
     if z_now > WHITE_Z:
         more = fit_response(s_dq, h, fit.n_poles, max_iterations=SETTLE_ITERATIONS,
-                            poles=all_poles(fit), improper=improper)
+                            poles=all_poles(fit), improper=improper, weight=weight)
         z_more = residual_structure(s_dq, h, more)
         if z_more < z_now and more.rms_rel <= target:
             return more, z_more
@@ -168,14 +171,15 @@ def _whitest_at_target(s_dq, h, fit: VectorFit, target: float,
 
 
 def _settled_short_of_target(s_dq, h, fit: VectorFit, target: float,
-                             improper: bool = False) -> VectorFit:
+                             improper: bool = False, weight=None) -> VectorFit:
     """A fit short of the target with its poles still moving, continued until they settle
     (up to :data:`SETTLE_ITERATIONS` steps in all) before its residual is compared: the
     residual of a transient is where the iteration stopped, not a function of the data."""
     if fit.settled:
         return fit
     more = fit_response(s_dq, h, fit.n_poles, iterations=1, poles=all_poles(fit),
-                        max_iterations=SETTLE_ITERATIONS - fit.iterations, improper=improper)
+                        max_iterations=SETTLE_ITERATIONS - fit.iterations, improper=improper,
+                        weight=weight)
     return more if more.settled or more.rms_rel <= target else fit
 
 

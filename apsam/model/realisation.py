@@ -30,9 +30,14 @@ RANK_ROUNDING = 1e-9
 def negligible_direction(s_dq: np.ndarray, h_dq: np.ndarray, level: float):
     """``pole -> singular value``: the largest strength of a residue direction that changes the
     fit by less than ``level`` (relative) at every sample, ``level min_k |s_k - p| ||H_k||``
-    (a direction ``sigma u v^H / (s - p)`` adds ``sigma / |s_k - p|`` at sample ``k``)."""
+    (a direction ``sigma u v^H / (s - p)`` adds ``sigma / |s_k - p|`` at sample ``k``).
+    ``level`` may be per sample, ``(k,)`` (per-point errors, :mod:`apsam.noise`): then
+    ``min_k level_k |s_k - p| ||H_k||``."""
     s_dq = np.asarray(s_dq, dtype=complex)
     norms = np.linalg.norm(np.asarray(h_dq).reshape(s_dq.size, -1), axis=1)
+    if np.ndim(level):
+        norms = norms * np.asarray(level, dtype=float)
+        level = 1.0
 
     def floor(pole: complex) -> float:
         return float(level * np.min(np.abs(s_dq - pole) * norms))
@@ -53,9 +58,13 @@ def constant_term(s_dq: np.ndarray, h_dq: np.ndarray, level: float):
     Only a pole beyond :data:`FAR_FACTOR` times the samples' largest ``|s|`` is folded (a zero
     that far is at infinity for :func:`_finite_part` too): a spurious pole just past the data
     with a negligible residue stays, with its doublet (:func:`apsam.verdict.evidence.beyond_range`).
+    ``level`` may be per sample, as in :func:`negligible_direction`.
     """
     s_dq = np.asarray(s_dq, dtype=complex)
     norms = np.linalg.norm(np.asarray(h_dq).reshape(s_dq.size, -1), axis=1)
+    if np.ndim(level):
+        norms = norms * np.asarray(level, dtype=float)
+        level = 1.0
     reach = np.maximum(np.abs(s_dq), 1e-300)
     far = FAR_FACTOR * float(np.max(reach))
 

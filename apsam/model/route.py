@@ -19,6 +19,8 @@ import numpy as np
 
 from ..determinant import d_noise_std, return_difference_det
 from ..msd import msd_to_dq
+from ..noise import d_noise_per_point, fit_weights, uncertainty_at
+from ..response import sample_level
 from .covariance import FitCovariance
 from .improper import device_fit
 from .order import RESIDUAL_FLOOR, SETTLE_ITERATIONS, WHITE_NOISE_MIN
@@ -137,6 +139,30 @@ class ModelRoute:
     fitted: StateSpace | None = None
     improper: bool = False
     form_choice: str = ""
+    noise_freq_hz: np.ndarray | None = None
+    noise_sample_rel: np.ndarray | None = None
+
+    @property
+    def per_point(self) -> bool:
+        """The fit was judged against per-point errors (:mod:`apsam.noise`)."""
+        return self.noise_sample_rel is not None
+
+    def noise_at(self, freq_hz) -> np.ndarray:
+        """Relative noise level of the data at ``freq_hz`` (Hz): the per-sample level
+        (:func:`apsam.response.sample_level`, linear between samples) where the data carry
+        per-point errors, else ``noise_rel`` everywhere. Shape of ``freq_hz``."""
+        f = np.asarray(freq_hz, dtype=float)
+        if self.noise_sample_rel is None:
+            return np.full(f.shape, float(self.noise_rel))
+        return np.interp(f, self.noise_freq_hz, self.noise_sample_rel)
+
+    def noise_scale(self, freq_hz) -> np.ndarray:
+        """``noise_at(freq_hz) / noise_rel``: how much larger the noise is at each frequency
+        than the one level (ones without per-point errors); a residual divided by it has
+        the same noise everywhere."""
+        if self.noise_sample_rel is None:
+            return np.ones(np.shape(freq_hz))
+        return self.noise_at(freq_hz) / max(float(self.noise_rel), 1e-300)
 
     def determinant(self, freq_hz: np.ndarray) -> np.ndarray:
         """The model's ``D(jw) = det(I + Z Y)`` at ``freq_hz`` (Hz)."""
@@ -195,7 +221,8 @@ class ModelRoute:
                 "zeros_in_band": [z.to_json() for z in self.zeros
                                   if z.in_band and z.zero.real > -50.0],
                 **({"improper": True, "form_choice": self.form_choice} if self.improper
-                   else {})}
+                   else {}),
+                **({"noise_model": "per-point"} if self.per_point else {})}
 
 
 def _mutual_partner(zeros: np.ndarray, other: np.ndarray, i: int) -> complex | None:
@@ -208,11 +235,14 @@ def _mutual_partner(zeros: np.ndarray, other: np.ndarray, i: int) -> complex | N
     return complex(other[j])
 
 
-def _zero_uncertainties(zeros, others, dev, z_at, level, cov, f1_hz):
+def _zero_uncertainties(zeros, others, dev, z_at, level, cov, f1_hz, per_point=None):
     """(real, imag) one-sigma uncertainty per zero (module docstring). ``others`` are the
     zeros of the companion and of the richer fit; ``level`` is the larger of the noise and
     the fit residual (the model's own error acts as noise); ``cov`` the fit's
-    :class:`apsam.model.covariance.FitCovariance`."""
+    :class:`apsam.model.covariance.FitCovariance`. ``per_point``: ``(freq_hz, u, inflate)``
+    for data with per-point errors: D's noise at the zero's frequency is then from the
+    entries' own levels there (:func:`apsam.noise.uncertainty_at`), times ``inflate`` (the
+    fit residual over the noise, when above 1)."""
     out = []
     for i, z in enumerate(zeros):
         dz = 0j
@@ -222,7 +252,13 @@ def _zero_uncertainties(zeros, others, dev, z_at, level, cov, f1_hz):
                 d = partner - z
                 dz = complex(max(abs(dz.real), abs(d.real)), max(abs(dz.imag), abs(d.imag)))
         s_axis = np.array([1j * z.imag])
-        std = level * d_noise_std(z_at(s_axis), dev.transfer(s_axis), "admittance")[0]
+        if per_point is None:
+            std = level * d_noise_std(z_at(s_axis), dev.transfer(s_axis), "admittance")[0]
+        else:
+            f_u, u, inflate = per_point
+            u_z = uncertainty_at(f_u, u, z.imag / TWO_PI)
+            std = inflate * d_noise_per_point(z_at(s_axis), dev.transfer(s_axis),
+                                              "admittance", u_z)[0]
         h = 1e-6 * max(abs(z), 1.0)
         dd = (_det_at(dev, z_at, z + h) - _det_at(dev, z_at, z - h)) / (2 * h)
         u_n = std / abs(dd) if dd != 0 and np.isfinite(dd) else np.inf
@@ -254,8 +290,22 @@ def _distinct(values: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     return np.array(out)
 
 
+def _grid_impedance_at(grid, grid_y, f1_hz: float):
+    """``s -> Z_grid(s)`` (MSD, ohm, complex stationary-frame ``s`` in rad/s): the grid's own
+    ``impedance_at`` where it has one (exact), else the inverse of its fitted admittance
+    model ``grid_y``."""
+    exact = getattr(grid, "impedance_at", None)
+    if exact is not None:
+        def z_at(s):
+            return exact(s, f1_hz)
+    else:
+        def z_at(s):
+            return np.linalg.inv(grid_y.transfer(s))
+    return z_at
+
+
 def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
-                noise_rel: float) -> ModelRoute:
+                noise_rel: float, uncertainty: np.ndarray | None = None) -> ModelRoute:
     """Fit the device scan, close it with the grid and find the zeros of D.
 
     Parameters
@@ -270,17 +320,29 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
         ``r_ohm``, ``l_h``, ``c_f`` for the exact series branch; otherwise its
         ``impedance(freq_hz, f1_hz)`` samples are fitted.
     noise_rel : float
-        Noise level of the scan (:mod:`apsam.noise`), the order target.
+        Noise level of the scan (:mod:`apsam.noise`), the order target; with
+        ``uncertainty``, its reference level (:func:`apsam.noise.reference_level`).
+    uncertainty : ndarray, shape (n, 2, 2), optional
+        Per-point relative errors of ``y_msd``: the fit is weighted by them
+        (:func:`apsam.noise.fit_weights`), the residue directions below them dropped sample by
+        sample, and the zeros' noise term taken from them at each zero's frequency.
 
     Returns
     -------
     ModelRoute
     """
     f = np.asarray(freq_hz, dtype=float)
-    (best, companion, converged), improper, choice = device_fit(f, y_msd, f1_hz, noise_rel)
+    weight = rho = None
+    if uncertainty is not None:
+        weight = fit_weights(y_msd, uncertainty, noise_rel)
+        rho = sample_level(y_msd, uncertainty)
+    (best, companion, converged), improper, choice = device_fit(f, y_msd, f1_hz, noise_rel,
+                                                                weight=weight)
     s_dq = 1j * TWO_PI * (f - f1_hz)
     h_dq = msd_to_dq(np.asarray(y_msd, dtype=complex))
     level = max(noise_rel, RESIDUAL_FLOOR)
+    if rho is not None:
+        level = np.maximum(rho, RESIDUAL_FLOOR)
     negligible = negligible_direction(s_dq, h_dq, level)
     constant = constant_term(s_dq, h_dq, level)
     dev = msd_model(best, f1_hz, negligible, constant)
@@ -292,23 +354,20 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
 
     zeros = zeros_of(dev)
     other = zeros_of(msd_model(companion, f1_hz, negligible, constant))
-    exact = getattr(grid, "impedance_at", None)
-    if exact is not None:
-        def z_at(s):
-            return exact(s, f1_hz)
-    else:
-        def z_at(s):
-            return np.linalg.inv(grid_y.transfer(s))
+    z_at = _grid_impedance_at(grid, grid_y, f1_hz)
     zeros = zeros[np.argsort(-zeros.real, kind="stable")]
     # settled on a noisy scan as the accepted fit is; not on exact data, whose two extra
     # poles have nothing to fit and wander the longer they relocate (an exact 6-state
     # device: its zero at f1 moved by 8 1/s in a settled 8-pole fit)
     settle = converged and noise_rel >= WHITE_NOISE_MIN
     richer = fit_response(s_dq, h_dq, best.n_poles + 2, improper=improper,
-                          max_iterations=SETTLE_ITERATIONS if settle else None)
+                          max_iterations=SETTLE_ITERATIONS if settle else None, weight=weight)
     higher = zeros_of(msd_model(richer, f1_hz, negligible, constant))
+    per_point = None if uncertainty is None else (
+        f, uncertainty, max(1.0, best.rms_rel / max(noise_rel, 1e-300)))
     unc = _zero_uncertainties(zeros, [other, higher], dev, z_at, max(noise_rel, best.rms_rel),
-                              FitCovariance(s_dq, h_dq, best, noise_rel), float(f1_hz))
+                              FitCovariance(s_dq, h_dq, best, noise_rel, weight),
+                              float(f1_hz), per_point)
     lo, hi = float(f[0]), float(f[-1])
     items = tuple(ModelZero(complex(z), u, bool(lo <= z.imag / TWO_PI <= hi))
                   for z, u in zip(zeros, unc, strict=True))
@@ -318,4 +377,5 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
                       else np.zeros(0),
                       band_hz=(lo, hi), device=dev, z_at=z_at, f1_hz=float(f1_hz),
                       higher_rhp_zeros=tuple(complex(z) for z in higher if z.real > 0),
-                      fitted=msd_model(best, f1_hz), improper=improper, form_choice=choice)
+                      fitted=msd_model(best, f1_hz), improper=improper, form_choice=choice,
+                      noise_freq_hz=None if rho is None else f, noise_sample_rel=rho)

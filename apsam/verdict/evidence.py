@@ -101,7 +101,7 @@ def narrow_resonances(freq_hz: np.ndarray, model: ModelRoute, y_msd: np.ndarray)
         i = int(np.clip(np.searchsorted(f, fp), 1, f.size - 1))
         peak = float(np.linalg.norm(model_admittance(model, np.array([fp]))[0]))
         neighbours = max(norms[i - 1], norms[i])
-        if peak <= neighbours * (1.0 + max(10.0 * model.noise_rel, 0.01)):
+        if peak <= neighbours * (1.0 + max(10.0 * float(model.noise_at(fp)), 0.01)):
             continue
         a, b = float(f[i - 1]), float(f[i])
         out.append(Suspect(a, b, "narrow-resonance",
@@ -341,10 +341,15 @@ def end_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray,
     Measured on the acceptance classes (:mod:`apsam.synthetic.cases`, 1 Hz, 0.1-1 % noise):
     the class with its critical zero 150-400 Hz past the end of the data, when the accepted
     fit left the resonance out (1 % noise), 17 to 270 standard deviations at an end; every
-    other class between -3.3 and +1.
+    other class between -3.3 and +1. With per-point errors the residual is divided by
+    :meth:`apsam.model.route.ModelRoute.noise_scale` first.
     """
     f = np.asarray(freq_hz, dtype=float)
     r = relative_residual(model, f, y_msd)
+    if model.per_point:
+        # per-point errors: the residual in units of each sample's own level (times the one
+        # reference level), the same noise everywhere (docs/method/verdict.md)
+        r = r / model.noise_scale(f)[:, None]
     s2 = max(float(np.mean(np.sum(np.abs(r) ** 2, axis=1))), noise_rel ** 2,
              RESIDUAL_FLOOR ** 2) / r.shape[1]
     span = f[-1] - f[0]

@@ -120,10 +120,18 @@ def local_misfit(model: ModelRoute, freq_hz: np.ndarray, y_msd: np.ndarray) -> l
     -------
     list of Suspect
         Kind ``"misfit"``, one per run of flagged windows, with its mirror interval named.
+
+    With per-point errors (:attr:`apsam.model.route.ModelRoute.per_point`) the energies are
+    divided by the square of :meth:`~apsam.model.route.ModelRoute.noise_scale` first.
     """
     f = np.asarray(freq_hz, dtype=float)
     y_model = model_admittance(model, f)
     e = residual_energy(model, f, y_msd, y_model)
+    if model.per_point:
+        # per-point errors: each sample's energy over its own level's share, so the noise-only
+        # energies have one scale and the Gamma tail applies (a region of larger declared
+        # errors is no misfit)
+        e = e / model.noise_scale(f) ** 2
     s2, k = noise_shape(e)
     s2 = max(s2, MISFIT_FLOOR ** 2)
     reach = hidden_reach(model, f, y_msd, y_model)

@@ -28,12 +28,21 @@ The device's source entries ``P_VSRC_D``, ``P_VSRC_Q`` of its packed row are ove
 at every evaluation (the kernel's own copy of the rows in a run): this reuses the device's
 right-hand side unchanged.
 
+Tones on fixed-voltage buses (the infinite bus, the port buses of
+:mod:`emt.farm.network_port`): row ``[bus, f_hz, re, im]`` of the ``tones`` table adds the
+stationary-frame space vector ``(re + j im) exp(j 2 pi f t)`` (V) to that bus's voltage, i.e.
+``(re + j im) exp(j (2 pi f - w1) t)`` in the dq frame (as the single-device rig's source,
+``emt.devices.dfig.model._source``). The virtual multi-port sweep (``sweep.multiport``)
+injects through them. With an empty table the arithmetic is the untoned kernel's.
+
 Only what :mod:`emt.jacobian` differentiates is used (indexing, + - * /, comparisons on
-integers), so :mod:`emt.farm.linear` linearises this very function.
+integers; ``cos``/``sin`` of the time only, for the tones), so :mod:`emt.farm.linear`
+linearises this very function.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +65,24 @@ BR_FROM, BR_TO, BR_X, BR_CAP = 0, 1, 2, 3   # br_int: buses, current offset, cap
 BR_R, BR_L, BR_INV_L, BR_INV_N, BR_INV_C = 0, 1, 2, 3, 4   # br_f
 BUS_X = 0                      # bus_int: voltage offset, -1 for the infinite bus
 BUS_INV_C, BUS_G, BUS_VD, BUS_VQ = 0, 1, 2, 3  # bus_f (fixed voltage: infinite bus)
+TONE_BUS, TONE_F, TONE_RE, TONE_IM = 0, 1, 2, 3   # tones: bus (an integer), Hz, V, V
+#: The devices' own source tones (none: a device's source is its bus voltage).
+_NO_TONES = np.zeros((0, 3))
+
+
+@njit(cache=True, inline="always")
+def _bus_tones(t, tones, bus_int, w1, vb):
+    """Add the tones (module docstring) to the voltages ``vb`` of fixed-voltage buses; a row
+    naming a bus whose voltage is a state is skipped (callers refuse it). The rotation to
+    the dq frame as the single-device rig's source (``emt.devices.dfig.model._source``)."""
+    for k in range(tones.shape[0]):
+        b = int(tones[k, TONE_BUS])
+        if bus_int[b, BUS_X] < 0:
+            ang = (2.0 * math.pi * tones[k, TONE_F] - w1) * t
+            c = math.cos(ang)
+            s = math.sin(ang)
+            vb[b, 0] += tones[k, TONE_RE] * c - tones[k, TONE_IM] * s
+            vb[b, 1] += tones[k, TONE_RE] * s + tones[k, TONE_IM] * c
 
 
 @njit(cache=True, inline="always")
@@ -65,18 +92,16 @@ def farm_rhs(t, x, pdev, dev_int, dev_f, br_int, br_f, bus_int, bus_f, w1, tones
 
     Parameters
     ----------
-    t : float
-        Time, s.
+    t, w1 : float
+        Time, s; frame speed, rad/s.
     x : ndarray (n,)
         State (SI).
     pdev : ndarray (n_dev, N_PARAMS)
         Packed device parameters; ``P_VSRC_*`` are overwritten here.
     dev_int, dev_f, br_int, br_f, bus_int, bus_f : ndarray
         Topology tables (column constants above).
-    w1 : float
-        Frame speed, rad/s.
-    tones : ndarray (0, 3)
-        Empty tone table (the devices' own source tones are unused here).
+    tones : ndarray (n_tones, 4)
+        Tones on fixed-voltage buses, rows ``[bus, f_hz, re_V, im_V]`` (:func:`_bus_tones`).
     vb, inj : ndarray (n_bus, 2)
         Scratch: bus voltages and the currents into each bus, V, A.
     dx : ndarray (n,)
@@ -95,6 +120,7 @@ def farm_rhs(t, x, pdev, dev_int, dev_f, br_int, br_f, bus_int, bus_f, w1, tones
             vb[b, 1] = bus_f[b, BUS_VQ]
         inj[b, 0] = 0.0
         inj[b, 1] = 0.0
+    _bus_tones(t, tones, bus_int, w1, vb)
     for k in range(dev_int.shape[0]):
         b = dev_int[k, DEV_BUS]
         o = k * N_STATES
@@ -103,7 +129,7 @@ def farm_rhs(t, x, pdev, dev_int, dev_f, br_int, br_f, bus_int, bus_f, w1, tones
         pk[P_VSRC_D] = kr * vb[b, 0]
         pk[P_VSRC_Q] = kr * vb[b, 1]
         ak = aux[k]
-        rhs_grid(t, x[o:o + N_STATES], pk, tones, dx[o:o + N_STATES], ak)
+        rhs_grid(t, x[o:o + N_STATES], pk, _NO_TONES, dx[o:o + N_STATES], ak)
         g = dev_f[k, DEV_GAIN]
         inj[b, 0] += g * ak[A_IG_D]
         inj[b, 1] += g * ak[A_IG_Q]
@@ -142,11 +168,12 @@ def farm_rhs(t, x, pdev, dev_int, dev_f, br_int, br_f, bus_int, bus_f, w1, tones
 
 
 @njit(cache=True)
-def run_farm(x0, pdev0, dev_int, dev_f, br_int, br_f, bus_int, bus_f, w1, t0, dt, n_steps,
-             decimate, bounds, out_t, out_x, out_ig, status):
+def run_farm(x0, pdev0, dev_int, dev_f, br_int, br_f, bus_int, bus_f, w1, tones, t0, dt,
+             n_steps, decimate, bounds, out_t, out_x, out_ig, status):
     """Integrate devices + network with classical RK4 (fixed step).
 
-    Parameters as :func:`farm_rhs`, plus: ``t0, dt`` start and step, s; ``n_steps``,
+    Parameters as :func:`farm_rhs` (``tones`` its bus tone table, times absolute), plus:
+    ``t0, dt`` start and step, s; ``n_steps``,
     ``decimate`` (keep every ``decimate``-th state); ``bounds`` (n,) divergence bounds
     (absolute, SI); outputs ``out_t`` (n_out,), ``out_x`` (n_out, n), ``out_ig``
     (n_out, n_dev, 2) each device's current into its branch (one unit, its side, A), and
@@ -170,7 +197,6 @@ def run_farm(x0, pdev0, dev_int, dev_f, br_int, br_f, bus_int, bus_f, w1, t0, dt
     kk = np.empty(n)
     acc = np.empty(n)
     aux = np.empty((n_dev, N_AUX))
-    tones = np.zeros((0, 3))
     vb = np.empty((bus_int.shape[0], 2))
     inj = np.empty((bus_int.shape[0], 2))
     h2 = 0.5 * dt

@@ -18,6 +18,10 @@ port (:mod:`apsam.msd`'s convention): vector
 ``Y_msd(fp) = T Y_dq(j 2 pi (fp - f1)) T^-1`` (:func:`msd_from_dq`); arrays frequency first
 ``(n, 2m, 2m)``.
 
+:func:`reduced_network` is what :mod:`sweep.multiport` measures (the port devices out, a
+fixed-voltage bus per port), with the step that resolves its modes near a plan's tones
+(:func:`mode_step`: the linearisation chooses the step, never the measured values).
+
 The definition, the construction of the reduced network and its check:
 ``docs/models/networks.md``.
 """
@@ -40,6 +44,14 @@ A_MSD = np.array([[1.0, 1.0j], [1.0, -1.0j]]) / np.sqrt(2.0)
 #: whole's own tolerance (1e-10, :data:`.equilibrium.RESIDUAL_TOL`) with a margin of 100 for
 #: the rounding of the rebuilt branch currents.
 REDUCED_RESIDUAL_TOL = 1e-8
+#: Largest relative error RK4's step may make in any mode's response at a measured tone
+#: (:func:`mode_step`): a quarter of the measured network's tolerance (1e-3 of
+#: ``||Y_net||``, ``tests/test_farm_network_measured.py``), for the other errors (tones'
+#: products, the injection transient, about 1e-5 measured) and the model's own (a few %).
+STEP_ERROR_TARGET = 2.5e-4
+#: :func:`mode_step` takes no step below the cap over this: a tone on an undamped mode has an
+#: unbounded response that no step measures (such frequencies are left out of the plan).
+STEP_FLOOR_RATIO = 64.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -215,8 +227,178 @@ def _port_input_columns(sub: FarmPack, port_bus: list[int]) -> np.ndarray:
     return gradients(dx, n_seed)
 
 
-def network_ports(fp: FarmPack, op: FarmOperatingPoint, ports) -> NetworkPorts:
-    """The network seen from device entries ``ports`` (indices, see :func:`port_indices`).
+@dataclasses.dataclass(frozen=True)
+class ReducedNetwork:
+    """The network without the port devices, with a fixed-voltage bus per port
+    (``docs/models/networks.md``, "Construction"), packed for :mod:`.kernel` and at its
+    equilibrium: what a measurement at the ports runs (:func:`.simulation.simulate` with
+    tones on the port buses; ``sweep.multiport``).
+
+    Attributes
+    ----------
+    pack : FarmPack
+        The reduced network (its ``x_guess`` the equilibrium state, SI).
+    op : FarmOperatingPoint
+        That equilibrium (``x0``, the kept devices' packed rows).
+    keep : ndarray of int
+        Its states that are not constant by construction.
+    ports, counts : tuple
+        Port device entries (network order) and their units.
+    port_bus : tuple of int
+        Each port's fixed-voltage bus (a row of ``pack.bus_int``; its voltage the port's).
+    port_current : tuple of int
+        Offset in the state of each port's branch current ``i_d`` (``i_q`` next): the
+        current flowing from the network *into the devices* of the entry (all units), A.
+    v_terminal : tuple of complex
+        Each port's voltage at the equilibrium, network dq frame, V peak.
+    v_base_v : tuple of float
+        Each port device's rated space-vector peak voltage, V (the tones' pu base).
+    residual : float
+        Scaled residual of the equilibrium (as the whole's).
+    a : ndarray
+        State matrix over ``keep`` (dq, SI; exact, :func:`.linear.jacobian`).
+    eigenvalues : ndarray of complex
+        Of ``a``, 1/s (dq frame): what the measurement's step is chosen from.
+    f1_hz, dt_s, dt_max_s, settle_s : float
+        What a time-domain measurement needs (as ``emt.rig_info`` of a device): the
+        fundamental; the default step (20 us, :func:`.simulation.simulate`, or ``dt_max_s``
+        if smaller); the largest step: the smallest of every device's own ``dt_max_s`` and
+        ``2 / max |lambda|`` (RK4 is stable to 2.78 on the imaginary axis) and, for a plan
+        (``reduced_network(..., freq_hz=)``), the step that resolves the modes near its
+        tones (:func:`mode_step`); the settling time of a run, the longest of the devices'
+        own (the port devices' included: their scans settle their transformers' transients
+        too), s.
+    """
+
+    pack: FarmPack
+    op: FarmOperatingPoint
+    keep: np.ndarray
+    ports: tuple[str, ...]
+    counts: tuple[int, ...]
+    port_bus: tuple[int, ...]
+    port_current: tuple[int, ...]
+    v_terminal: tuple[complex, ...]
+    v_base_v: tuple[float, ...]
+    residual: float
+    a: np.ndarray
+    eigenvalues: np.ndarray
+    f1_hz: float
+    dt_s: float
+    dt_max_s: float
+    settle_s: float
+
+
+def rk4_mode_error(lam, omega, dt_s: float) -> np.ndarray:
+    """Relative error of classical RK4's periodic response of ``dx/dt = lam x + e^{j w t}``.
+
+    The tone is evaluated at the stage times (``t, t + h/2, t + h/2, t + h``, as
+    :func:`.kernel.run_farm`) and the response at the steps (what a measurement samples):
+    ``x_n = X e^{j w n h}``, ``X = (h/6) (b1 + 2 b2 + 2 b3 + b4) / (e^{j w h} - R(h lam))``,
+    ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24`` (the stages' tone terms ``b_k``), against
+    the exact ``1 / (j w - lam)``.
+
+    Parameters
+    ----------
+    lam : array_like of complex
+        Eigenvalues, 1/s (n,).
+    omega : array_like of float
+        Tone angular frequencies in the same frame, rad/s (m,).
+    dt_s : float
+        Step, s.
+
+    Returns
+    -------
+    ndarray (n, m)
+        ``|X (j w - lam) - 1|``.
+    """
+    lam = np.asarray(lam, dtype=complex)[:, None]
+    w = np.asarray(omega, dtype=float)[None, :]
+    z = dt_s * lam
+    half = np.exp(0.5j * w * dt_s)
+    b2 = 0.5 * z + half
+    b3 = 0.5 * z * b2 + half
+    b4 = z * b3 + half * half
+    r = 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))
+    x = dt_s / 6.0 * (1.0 + 2.0 * b2 + 2.0 * b3 + b4) / (half * half - r)
+    return np.abs(x * (1j * w - lam) - 1.0)
+
+
+def mode_step(eigenvalues, freq_hz, f1_hz: float, cap_s: float,
+              target: float = STEP_ERROR_TARGET) -> float:
+    """The largest step ``<= cap_s`` at which no mode's response at the tones of ``freq_hz``
+    is off by more than ``target`` (relative), s: what a user does setting an EMT tool's
+    time step from the network's resonances.
+
+    Why: RK4 multiplies a mode by ``R(h lam) = e^{h lam} (1 - (h lam)^5 / 120 + ...)`` per
+    step, so it integrates the mode at ``lam' = lam - h^4 lam^5 / 120``; the mode's response
+    ``r / (j w - lam)`` is then off by ``|lam' - lam| / |j w - lam|``, at the resonance
+    (``|j w - lam| = |sigma|``) ``2 Q (w0 h)^4 / 120`` with ``Q = w0 / (2 |sigma|)``: the
+    per-period error ``2 pi (w0 h)^4 / 120`` accumulated over the ``Q / pi`` periods the
+    ringing lasts. The error is evaluated exactly (:func:`rk4_mode_error`; near a resonance
+    it is this estimate; far from one the estimate can overstate it tenfold: the wind farm's
+    3.7 kHz modes at 1 kHz), over every mode
+    and the tones' dq frequencies ``+-2 pi (fp - f1)`` (a run and its mirror), and the step
+    found by bisection (the error grows as ``h^4``). Checked (wind farm, every device out:
+    ``sigma = -4.5 1/s`` at 670.8 Hz, Q 434; ``benchmarks/bench_network_sweep.py``): the
+    measured error at 670 Hz is 3.75e-4 of ``||Y_net||`` at 24 us (predicted 3.72e-4) and
+    1.8e-3 at 35.7 us (predicted 1.82e-3); this rule takes 21.7 us there.
+
+    Parameters
+    ----------
+    eigenvalues : array_like of complex
+        Of the network measured, dq frame, 1/s.
+    freq_hz : array_like of float
+        The plan's frequencies, stationary frame, Hz.
+    f1_hz : float
+        Fundamental (the dq frame's), Hz.
+    cap_s : float
+        Largest step otherwise (the devices', RK4's stability), s.
+    target : float
+        Largest relative error of a mode's response.
+
+    Returns
+    -------
+    float
+        At least ``cap_s / STEP_FLOOR_RATIO``; pairs of a tone and a mode at its frequency
+        with no damping (an unbounded response: ``|j w - lam| < 1e-9 max(|lam|, 1 1/s)``) do not
+        count.
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    w = 2.0 * np.pi * (np.asarray(freq_hz, dtype=float) - f1_hz)
+    w = np.concatenate([w, -w])
+    if lam.size == 0 or w.size == 0:
+        return float(cap_s)
+    unbounded = (np.abs(1j * w[None, :] - lam[:, None])
+                 < 1e-9 * np.maximum(np.abs(lam[:, None]), 1.0))
+
+    def worst(h):
+        return float(np.max(np.where(unbounded, 0.0, rk4_mode_error(lam, w, h))))
+
+    lo, hi = cap_s / STEP_FLOOR_RATIO, float(cap_s)
+    if worst(hi) <= target:
+        return hi
+    if worst(lo) > target:
+        return lo
+    for _ in range(30):        # geometric bisection: the ratio 64 to 1.0000002
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if worst(mid) <= target else (lo, mid)
+    return float(lo)
+
+
+def reduced_network(fp: FarmPack, op: FarmOperatingPoint, ports,
+                    freq_hz=None) -> ReducedNetwork:
+    """The network seen from device entries ``ports`` (indices), packed and checked.
+
+    Parameters
+    ----------
+    fp, op : FarmPack, FarmOperatingPoint
+        The whole network and its operating point.
+    ports : iterable of int
+        Device entries (see :func:`port_indices`).
+    freq_hz : array_like of float, optional
+        The plan it will be measured over (stationary frame, Hz): ``dt_max_s`` then
+        resolves the modes near its tones (:func:`mode_step`). Without it, only the
+        devices' steps and RK4's stability bound the step.
 
     Raises
     ------
@@ -224,6 +406,8 @@ def network_ports(fp: FarmPack, op: FarmOperatingPoint, ports) -> NetworkPorts:
         If the reduced network is not at equilibrium at the whole's operating point (a
         construction error, never bad input).
     """
+    import emt
+
     from .linear import jacobian
 
     ports = sorted(set(int(k) for k in ports))
@@ -233,14 +417,40 @@ def network_ports(fp: FarmPack, op: FarmOperatingPoint, ports) -> NetworkPorts:
     res = float(np.max(np.abs(dx[keep]) / (sub.w1 * sub.scales[keep])))
     if not res <= REDUCED_RESIDUAL_TOL:
         raise RuntimeError(f"reduced network off equilibrium: relative residual {res:.3g}")
-    b = _port_input_columns(sub, port_bus)[keep]
+    units = [fp.units[k] for k in ports]
+    infos = [emt.rig_info(u.scenario) for u in fp.units]
+    a = jac[keep]
+    lam = np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
+    lam_max = float(np.max(np.abs(lam))) if lam.size else 0.0
+    dt_max = min([i.dt_max_s for i in infos] + ([2.0 / lam_max] if lam_max > 0 else []))
+    if freq_hz is not None:
+        dt_max = mode_step(lam, freq_hz, fp.network.f_hz, dt_max)
+    return ReducedNetwork(
+        pack=sub, op=FarmOperatingPoint(x0=sub.x_guess.copy(), pdev=sub.pdev.copy(),
+                                        residual=res, iterations=0),
+        keep=keep, ports=tuple(u.name for u in units), counts=tuple(u.count for u in units),
+        port_bus=tuple(port_bus),
+        port_current=tuple(sub.names.index(f"{u.name}.port_i_d") for u in units),
+        v_terminal=tuple(vt), v_base_v=tuple(emt.rig_info(u.scenario).v_base_v for u in units),
+        residual=res, a=a, eigenvalues=lam, f1_hz=fp.network.f_hz, dt_s=min(20e-6, dt_max),
+        dt_max_s=dt_max,
+        settle_s=max(i.settle_s for i in infos))
+
+
+def network_ports(fp: FarmPack, op: FarmOperatingPoint, ports) -> NetworkPorts:
+    """The network seen from device entries ``ports`` (indices, see :func:`port_indices`);
+    RuntimeError as :func:`reduced_network`."""
+    ports = sorted(set(int(k) for k in ports))
+    red = reduced_network(fp, op, ports)
+    sub, keep = red.pack, red.keep
+    b = _port_input_columns(sub, list(red.port_bus))[keep]
     names = [sub.names[i] for i in keep]
     c = np.zeros((2 * len(ports), keep.size))
     for i, k in enumerate(ports):
         j = names.index(f"{fp.units[k].name}.port_i_d")
         c[2 * i, j] = c[2 * i + 1, j + 1] = -1.0   # into the network = -(into the devices)
     return NetworkPorts(
-        ports=tuple(fp.units[k].name for k in ports),
+        ports=red.ports,
         buses=tuple(fp.network.buses[fp.units[k].bus].name for k in ports),
-        counts=tuple(fp.units[k].count for k in ports), v_terminal=tuple(vt),
-        a=jac[keep], b=b, c=c, states=tuple(names), f1_hz=fp.network.f_hz)
+        counts=red.counts, v_terminal=red.v_terminal,
+        a=red.a, b=b, c=c, states=tuple(names), f1_hz=fp.network.f_hz)

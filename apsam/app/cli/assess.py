@@ -89,7 +89,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--noise", metavar="REL", type=float, default=None,
                    help="declared relative noise of the data (RMS of the complex relative "
                    "error of an entry, e.g. 0.001 for 0.1%%) (default: estimated from the "
-                   "data)")
+                   "data, or with --noise-model per-point the file's columns u11..u22)")
+    p.add_argument("--noise-model", choices=("estimated", "per-point"), default="estimated",
+                   help="without --noise: the one level estimated from the data (default) or "
+                   "the file's per-point uncertainty columns u11..u22 (an apsam sweep writes "
+                   "them; see docs/method/verdict.md for why this is not yet the default)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="DIR",
                    help="write the figures (PNG and SVG) into DIR (default: no figures)")
@@ -227,6 +231,40 @@ def result_json(assessment, *, data: str, grid: str, f1_hz: float,
     return jsonable(out)
 
 
+def _noise_line(extra: dict) -> str:
+    """The summary's ``noise:`` line from an assessment's ``extra``: which noise model was
+    used and its level (relative RMS per entry), the estimated level beside it."""
+    est = extra.get("noise_rel_estimated")
+    used = extra.get("noise_rel", 0.0)
+    nm = extra.get("noise") or {}
+    if nm.get("model") == "per-point":
+        # the file's own error bars; the one estimated level beside them, for comparison
+        return (f"noise: per-point from the data's uncertainty columns (median "
+                f"{nm['per_point_median_rel']:.2g}, max {nm['per_point_max_rel']:.2g}, "
+                f"reference {used:.2g})"
+                + (f" (estimate {est:.2g})" if est is not None else "")
+                + " (relative RMS per entry)")
+    return ("noise: " + (f"declared {used:.2g}" if extra.get("noise_declared")
+                         else f"estimated from the data {used:.2g}")
+            + (f" (estimate {est:.2g})" if extra.get("noise_declared")
+               and est is not None else "") + " (relative RMS per entry)")
+
+
+def _model_line(model: dict) -> str:
+    """The summary's ``model route:`` line from the model route's JSON
+    (``extra["model"]``): order, residual, count and whether it agrees with the winding."""
+    mc = model.get("critical_pole")
+    agree = {True: "agrees with", False: "DISAGREES with", None: "cannot be compared "
+             "with"}[model.get("agrees")]
+    with_local = model.get("rhp_zeros_with_local")
+    local_txt = "" if with_local in (None, model["rhp_zeros"]) else \
+        f" ({with_local} with the local estimate's side of a zero it places poorly)"
+    return (f"model route: order {model['order']}, fit residual "
+            f"{model['fit_residual']:.2g}, {model['rhp_zeros']} RHP zero(s){local_txt}; "
+            f"{agree} the winding" + (f"; rightmost zero in band {mc['real']:.4g} "
+                                      f"{mc['imag']:+.6g}j" if mc else ""))
+
+
 def summary_lines(assessment, *, data: str, grid: str, device, extra_warnings) -> list[str]:
     """A short human summary of an assessment."""
     a = assessment
@@ -242,24 +280,10 @@ def summary_lines(assessment, *, data: str, grid: str, device, extra_warnings) -
         verdict = "NOT RESOLVED (never reported stable)"
     lines.append(f"verdict: {verdict}, {count} RHP zero(s) of D(s)"
                  + ("" if a.resolved else " by the best reading of these data"))
-    est = a.extra.get("noise_rel_estimated")
-    used = a.extra.get("noise_rel", 0.0)
-    lines.append("noise: " + (f"declared {used:.2g}" if a.extra.get("noise_declared")
-                              else f"estimated from the data {used:.2g}")
-                 + (f" (estimate {est:.2g})" if a.extra.get("noise_declared")
-                    and est is not None else "") + " (relative RMS per entry)")
+    lines.append(_noise_line(a.extra))
     model = a.extra.get("model")
     if model is not None:
-        mc = model.get("critical_pole")
-        agree = {True: "agrees with", False: "DISAGREES with", None: "cannot be compared "
-                 "with"}[model.get("agrees")]
-        with_local = model.get("rhp_zeros_with_local")
-        local_txt = "" if with_local in (None, model["rhp_zeros"]) else \
-            f" ({with_local} with the local estimate's side of a zero it places poorly)"
-        lines.append(f"model route: order {model['order']}, fit residual "
-                     f"{model['fit_residual']:.2g}, {model['rhp_zeros']} RHP zero(s){local_txt}; "
-                     f"{agree} the winding" + (f"; rightmost zero in band {mc['real']:.4g} "
-                                               f"{mc['imag']:+.6g}j" if mc else ""))
+        lines.append(_model_line(model))
     if not a.resolved:
         if a.unresolved:
             lines.append("  refine the data (denser samples) in:")
@@ -336,8 +360,9 @@ def run(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            assessment = assess_module.assess(device, grid, form=args.form,
-                                              estimator=args.estimator, noise_rel=args.noise)
+            assessment = assess_module.assess(
+                device, grid, form=args.form, estimator=args.estimator, noise_rel=args.noise,
+                use_uncertainty=args.noise_model == "per-point")
         except InputError as exc:
             raise InputError(f"{args.data}: {exc}") from None
     notes.extend(f"{w.category.__name__}: {w.message}" for w in caught)

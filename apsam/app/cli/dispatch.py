@@ -30,6 +30,7 @@ from apsam.errors import InputError
 #: subcommands each registers (tests/test_cli.py checks the two agree).
 SUBCOMMANDS = {
     "apsam.app.cli.assess": ("assess",),
+    "apsam.app.cli.network": ("assess-network",),
     "apsam.app.cli.emt": ("simulate", "linearize"),
     "apsam.app.cli.sweep": ("sweep",),
     "apsam.app.cli.study": ("study",),

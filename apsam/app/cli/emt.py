@@ -26,9 +26,7 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +39,7 @@ from apsam.app.cli.common import (
     note_first_compile,
     parse_dip,
 )
+from apsam.app.simulate.streaming import MAX_STEPS, StopFlag, drop_other_layout, parse_record
 from apsam.app.simulate.waveform_files import PLOTTED, save_plot, write_waveforms
 from emt.checks import add_strict_option
 from emt.errors import InputError
@@ -128,7 +127,7 @@ def run_simulate(args) -> int:
 
         _print_result(run_in_memory(args, scenario, events), as_json=args.json)
         return 0
-    record = _parse_record(args.record)
+    record = parse_record(args.record)
     if args.memory_mb is not None and not args.memory_mb > 0:
         raise InputError(f"--memory-mb must be > 0, got {args.memory_mb}")
     budget = MEMORY_BUDGET_BYTES if args.memory_mb is None else int(args.memory_mb * 2**20)
@@ -145,7 +144,7 @@ def run_simulate(args) -> int:
         print(f"apsam simulate: warning: {w}", file=sys.stderr)
     if args.out and args.force:
         # an earlier run's record in the other layout would be the one read_waveforms finds
-        _drop_other_layout(Path(args.out), in_memory)
+        drop_other_layout(Path(args.out), in_memory)
     where = (f" to {parts_dir} in parts" if parts_dir else
              f" to {files['npz']}" if files else " (nothing kept: no --out)")
     print(f"apsam simulate: {est.describe()}{where}", file=sys.stderr)
@@ -257,60 +256,6 @@ def _print_result(result: dict, *, as_json: bool) -> None:
             print(f"{key}: {value}")
 
 
-#: Most integration steps ``apsam simulate`` starts: the kernel did about 2.5e6 steps/s on
-#: one core here (2 s of paper-sim, 1e5 steps, in 0.04 s of CPU), so 1e11 steps are about
-#: half a day of computing.
-MAX_STEPS = 10**11
-
-
-def _drop_other_layout(out: Path, in_memory: bool) -> None:
-    from emt.recording import MANIFEST, remove_parts
-
-    if in_memory:
-        if (out / "waveforms" / MANIFEST).exists():
-            remove_parts(out / "waveforms")
-    else:
-        for ext in ("npz", "csv"):
-            (out / f"waveforms.{ext}").unlink(missing_ok=True)
-
-
-def _parse_record(text):
-    if text is None:
-        return None
-    names = [s.strip() for s in text.split(",") if s.strip()]
-    if not names:
-        raise InputError("--record: give channel names, e.g. --record i_a,p_w,v_dc")
-    return names
-
-
-class _StopFlag:
-    """SIGINT/SIGTERM set a flag that the run checks between chunks (a second SIGINT
-    interrupts at once), so that the record ends on a complete part."""
-
-    def __init__(self):
-        self.stop = False
-        self._old = {}
-
-    def __call__(self) -> bool:
-        return self.stop
-
-    def _handler(self, signum, frame):
-        if self.stop and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.stop = True
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old[sig] = signal.signal(sig, self._handler)
-        return self
-
-    def __exit__(self, *exc):
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-        return False
-
-
 def _run_and_record(args, scenario, op, events, record, est, meta, files, parts_dir, budget):
     from emt.devices.dfig.simulation import SimResult, simulate_stream
     from emt.recording import WORK_BYTES_PER_ROW, MemorySink, NullSink, PartsWriter
@@ -322,7 +267,7 @@ def _run_and_record(args, scenario, op, events, record, est, meta, files, parts_
     else:
         sink = NullSink()
     rows = est.rows + 1 if isinstance(sink, MemorySink) else max(1, budget // WORK_BYTES_PER_ROW)
-    with _StopFlag() as flag:
+    with StopFlag() as flag:
         summary = simulate_stream(scenario, args.t_end, sink, dt=args.dt, events=events,
                                   decimate=est.decimate, op=op, record=record,
                                   rows_per_chunk=rows, should_stop=flag)

@@ -88,71 +88,11 @@ def run_linearize_network(args) -> int:
     return 0
 
 
-#: Largest record of a network run kept in memory, bytes (no streaming yet).
-MAX_RECORD_BYTES = 512e6
-
-
 def run_simulate_network(args) -> int:
-    """``apsam simulate --scenario NETWORK``: one RK4 run of the whole from its operating
-    point; ``--out DIR`` writes ``DIR/waveforms.npz`` (t, each device's current into its
-    branch, one unit, its side, A; each bus voltage, V; dq frame of the infinite bus)."""
-    from pathlib import Path
+    """``apsam simulate --scenario NETWORK`` (:func:`apsam.app.simulate.network.run`)."""
+    from apsam.app.simulate.network import run
 
-    import numpy as np
-
-    from emt.farm.report import solve_network
-    from emt.farm.simulation import fastest_mode, simulate
-
-    for flag, given in (("--set", args.sets), ("--event", args.events), ("--dip", args.dips),
-                        ("--record", args.record), ("--memory-mb", args.memory_mb)):
-        if given:
-            raise InputError(f"{flag} does not apply to a network scenario yet")
-    if not (math.isfinite(args.t_end) and args.t_end > 0):
-        raise InputError(f"--t-end must be a positive number of seconds, got {args.t_end}")
-    dt = 20e-6 if args.dt is None else float(args.dt)
-    decimate = 5 if args.decimate is None else int(args.decimate)
-    if not (dt > 0 and decimate >= 1):
-        raise InputError(f"--dt ({dt!r}) must be > 0 s and --decimate ({decimate!r}) >= 1")
-    out = Path(args.out) / "waveforms.npz" if args.out else None
-    if out is not None and out.exists() and not args.force:
-        raise InputError(f"{out}: file exists (use --force to overwrite)")
-    fp, op, e = solve_network(str(args.scenario))
-    lam_dt = fastest_mode(e.a) * dt
-    if lam_dt > 2.5:     # RK4's stability limit on the imaginary axis is 2.83
-        raise InputError(f"--dt {dt:g} s: the network's fastest mode times dt is "
-                         f"{lam_dt:.2f}, beyond RK4's stability (< 2.5); use --dt "
-                         f"{2.0 / fastest_mode(e.a):.2g} or less")
-    n_rows = round(args.t_end / dt) // decimate + 2
-    if n_rows * fp.n_states * 8 > MAX_RECORD_BYTES:
-        raise InputError(f"record of {n_rows} rows x {fp.n_states} states exceeds "
-                         f"{MAX_RECORD_BYTES / 1e6:g} MB: raise --decimate or shorten --t-end")
-    run = simulate(fp, op, args.t_end, dt=dt, decimate=decimate)
-    peaks = {u.name: float(np.max(np.abs(run.i_g[:, k])) / u.i_base_a)
-             for k, u in enumerate(fp.units)}
-    result = {"network": fp.network.name, "t_stop": run.t_stop, "diverged": run.diverged,
-              "diverged_state": run.diverged_state, "dt_s": dt, "decimate": decimate,
-              "peak_current_pu": peaks, "file": str(out) if out else None}
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {"t": run.t}
-        for k, u in enumerate(fp.units):
-            arrays[f"{u.name}.i_g_d"], arrays[f"{u.name}.i_g_q"] = (run.i_g[:, k].real,
-                                                                    run.i_g[:, k].imag)
-        for b, bus in enumerate(fp.network.buses):
-            o = fp.bus_int[b, 0]
-            if o >= 0:
-                arrays[f"{bus.name}.v_d"], arrays[f"{bus.name}.v_q"] = (run.x[:, o],
-                                                                        run.x[:, o + 1])
-        np.savez(out, **arrays, meta=np.array(json.dumps(result)))
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(f"network {result['network']}: ran to {run.t_stop:g} s"
-              f"{' (DIVERGED: ' + str(run.diverged_state) + ')' if run.diverged else ''}; "
-              "peak current per device (pu): "
-              + ", ".join(f"{k} {v:.3f}" for k, v in peaks.items())
-              + (f"; wrote {out}" if out else ""))
-    return 0
+    return run(args)
 
 
 # -- one device of a network at its terminal -----------------------------------------------
@@ -226,37 +166,51 @@ def run_sweep_network(args, run_single, plan_from=None) -> int:
 
 def add_network_at_option(parser) -> None:
     """Add ``--network-at DEV|BUS,...`` (``apsam sweep``: the network's multi-port
-    impedance at those device terminals instead of a device's sweep)."""
+    impedance at those device terminals instead of a device's sweep) and ``--exact``."""
     parser.add_argument("--network-at", default=None, metavar="DEV|BUS,...",
                         help="with a network scenario: write the network's MSD impedance "
                         "seen from these device terminals (a bus: every device at it), the "
-                        "devices taken out and everything else linearised; exact, from the "
-                        "linearisation (default: none)")
+                        "devices taken out and everything else running; measured by a "
+                        "virtual multi-port sweep (default: none)")
+
+
+#: ``cond(Y_net)`` above which a frequency is left out (0 and 2 f1 Hz, DC in the MSD, where
+#: ports joined by inductors without resistance make ``Y_net`` unbounded or a series
+#: capacitor makes it singular): 1e12 leaves ~1e-4 of the 1e-16 rounding.
+SINGULAR_COND = 1e12
 
 
 def run_network_ports(args, plan_from) -> int:
-    """``apsam sweep --scenario NETWORK --network-at DEV|BUS,... --out FILE``: the MSD
-    impedance ``Z_net`` of the network seen from those device terminals
-    (:mod:`emt.farm.network_port`), exact, at the plan's frequencies. One port: the native
-    2x2 CSV/NPZ (``kind = impedance``, what ``apsam assess --grid`` reads); more: the
-    multi-port CSV of :mod:`emt.farm.multiport_io`. Network dq frame; the meta holds each
-    port's frame rotation to its device scan's frame (``apsam sweep --device``)."""
+    """``apsam sweep --scenario NETWORK --network-at DEV|BUS,... [--exact] --out FILE``: the
+    MSD impedance ``Z_net`` of the network seen from those device terminals
+    (:mod:`emt.farm.network_port`) at the plan's frequencies: measured by the virtual
+    multi-port sweep (:mod:`sweep.multiport`: tones on one port at a time, every port
+    current recorded, ``2p`` injections per frequency), or with ``--exact`` from the
+    linearisation. One port: the native 2x2 CSV/NPZ (``kind = impedance``, what ``apsam
+    assess --grid`` reads); more: the multi-port CSV of :mod:`emt.farm.multiport_io`. Network
+    dq frame; the meta holds each port's frame rotation to its device scan's frame
+    (``apsam sweep --device``).
+
+    Frequencies where the linearised ``Y_net`` is singular or unbounded
+    (:data:`SINGULAR_COND`) are left out and listed: there a tone drives an unbounded
+    current (a ramp that would leak into every bin of its run), so a measurement is left
+    out there too, before its runs are designed.
+    """
     from pathlib import Path
 
     import numpy as np
 
-    from apsam.formats.native import write_response
-    from apsam.response import FrequencyResponse
-    from emt.farm.multiport_io import write_multiport_csv
     from emt.farm.network_port import network_ports, port_indices
     from emt.farm.report import solve_network
-    from emt.farm.terminal import device_at_terminal
 
+    exact = bool(getattr(args, "exact", False))
+    what = "an exact response" if exact else "a measured network response"
     for flag, given in (("--device", args.device), ("--set", args.overrides),
                         ("--adaptive", args.adaptive), ("--resume", args.resume),
-                        ("--noise", args.noise)):
+                        ("--noise", args.noise),
+                        ("--executor", getattr(args, "executor", "local") != "local")):
         if given:
-            raise InputError(f"{flag} does not apply with --network-at (an exact response)")
+            raise InputError(f"{flag} does not apply with --network-at ({what})")
     out = Path(args.out)
     if out.exists() and not args.force:
         raise InputError(f"{out}: file exists (use --force to overwrite)")
@@ -266,23 +220,70 @@ def run_network_ports(args, plan_from) -> int:
         raise InputError(f"--out {out}: a multi-port response ({len(ks)} ports) is written "
                          "as .csv only")
     net = network_ports(fp, op, ks)
-    f_all = f = np.asarray(plan_from(args, fp.network.f_hz).freq_hz, dtype=float)
-    y = net.admittance(f)
-    # at 0 and 2 f1 Hz (DC in the MSD) ports joined by inductors without resistance make
-    # Y_net unbounded and a series capacitor can make it singular: no impedance to write
-    # there (1e12: a condition number that leaves ~1e-4 of the 1e-16 rounding)
-    sing = np.linalg.cond(y) > 1e12
+    plan = plan_from(args, fp.network.f_hz)
+    f_all = np.asarray(plan.freq_hz, dtype=float)
+    sing = np.linalg.cond(net.admittance(f_all)) > SINGULAR_COND
     if np.all(sing):
         raise InputError("the network's admittance at the ports is singular at every "
                          "frequency of the plan")
     if np.any(sing):
-        print(f"note: left out {', '.join(f'{x:g}' for x in f[sing])} Hz, where the "
+        print(f"note: left out {', '.join(f'{x:g}' for x in f_all[sing])} Hz, where the "
               "network's admittance at the ports is singular or unbounded", file=sys.stderr)
-    f, y = f[~sing], y[~sing]
+    if exact:
+        f = f_all[~sing]
+        y = net.admittance(f)
+        meta = {"source": "exact linearisation of the network without the port devices"}
+    else:
+        f, y, meta = _measured_ports(args, fp, op, ks, plan, sing)
+    _write_network_ports(args, out, fp, op, ks, net, f, y, f_all[sing], meta)
+    summary = {"file": str(out), "ports": list(net.ports), "n_freq": int(f.size),
+               "n_states": int(net.a.shape[0]), "measured": not exact}
+    if not exact:
+        summary["runs"] = meta["runs"]
+    if args.json:
+        print(json.dumps(summary))
+    elif not args.quiet:
+        how = (f"exact from {net.a.shape[0]} states" if exact else
+               f"measured, {meta['runs']['n_runs']} runs")
+        print(f"network {fp.network.name}: impedance seen from {', '.join(net.ports)} "
+              f"({2 * len(ks)}x{2 * len(ks)} MSD, {f.size} frequencies, {how}); wrote {out}")
+    return 0
+
+
+def _measured_ports(args, fp, op, ks, plan, sing):
+    """``(freq_hz, Y_net, meta)`` of the virtual multi-port sweep over the plan's
+    frequencies not in ``sing`` (:mod:`sweep.multiport`)."""
+    from emt.farm.network_port import reduced_network
+    from sweep.multiport import measure_network
+    from sweep.plan import make_plan
+
+    kept = make_plan([fk for fk, bad in zip(plan.freqs, sing, strict=True) if not bad],
+                     plan.f1_hz, plan.name)
+    # the plan lets the rig take a step that resolves the network's resonances in it
+    res = measure_network(reduced_network(fp, op, ks, freq_hz=kept.freq_hz), kept,
+                          amplitude=args.amplitude,
+                          settle_s=args.settle, mirror=not args.no_mirror,
+                          multitone=not args.no_multitone,
+                          adaptive_step=not args.no_adaptive_step, quiet=args.quiet)
+    for w in res.meta["ill_conditioned"][:1]:
+        print(f"apsam sweep: warning: {len(res.meta['ill_conditioned'])} frequencies have "
+              f"an ill-conditioned voltage matrix, first at {w['freq_hz']} Hz",
+              file=sys.stderr)
+    return res.freq_hz, res.matrix, res.meta
+
+
+def _write_network_ports(args, out, fp, op, ks, net, f, y, left_out, meta) -> None:
+    """Write ``Z_net = Y_net^-1`` at ``f`` (one port: native file; more: multi-port CSV)."""
+    import numpy as np
+
+    from apsam.formats.native import write_response
+    from apsam.response import FrequencyResponse
+    from emt.farm.multiport_io import write_multiport_csv
+    from emt.farm.terminal import device_at_terminal
+
     z = np.linalg.inv(y)
-    meta = {"source": "exact linearisation of the network without the port devices",
-            "network": fp.network.name, "ports": list(net.ports),
-            "left_out_hz": [float(x) for x in f_all[sing]],
+    meta = {**meta, "network": fp.network.name, "ports": list(net.ports),
+            "left_out_hz": [float(x) for x in left_out],
             "port_buses": list(net.buses), "port_counts": list(net.counts),
             "port_frame_rotation_deg": [
                 float(np.degrees(device_at_terminal(fp, op, k).rotation_rad)) for k in ks]}
@@ -292,15 +293,6 @@ def run_network_ports(args, plan_from) -> int:
     else:
         write_multiport_csv(out, f, z, kind="impedance", f1_hz=fp.network.f_hz,
                             ports=net.ports, meta=meta, overwrite=True)
-    summary = {"file": str(out), "ports": list(net.ports), "n_freq": int(f.size),
-               "n_states": int(net.a.shape[0])}
-    if args.json:
-        print(json.dumps(summary))
-    elif not args.quiet:
-        print(f"network {fp.network.name}: impedance seen from {', '.join(net.ports)} "
-              f"({2 * len(ks)}x{2 * len(ks)} MSD, {f.size} frequencies, exact from "
-              f"{net.a.shape[0]} states); wrote {out}")
-    return 0
 
 
 #: Default excitation of a network's validation: the single device's (a 2 % dip of the

@@ -78,8 +78,13 @@ def register(subparsers):
                    help="fundamental frequency, Hz (default: the scan's)")
     p.add_argument("--form", choices=FORMS, default="admittance",
                    help="det(I + Z_grid Y) (default) or det(I + Z_device Y_grid)")
-    p.add_argument("--noise", metavar="REL", type=float, default=0.0,
-                   help="declared relative noise of the scan (1 sd)")
+    p.add_argument("--noise", metavar="REL", type=float, default=None,
+                   help="declared relative noise of the scan (1 sd) (default 0, or with "
+                   "--noise-model per-point the file's columns u11..u22, which also give "
+                   "the locus and the boundaries their error bars)")
+    p.add_argument("--noise-model", choices=("none", "per-point"), default="none",
+                   help="without --noise: no noise (default) or the file's per-point "
+                   "uncertainty columns u11..u22")
     p.add_argument("--points", metavar="N", type=int, default=None,
                    help="values of the parameter evaluated first (default 11)")
     p.add_argument("--max-points", metavar="N", type=int, default=None,
@@ -109,7 +114,7 @@ def _check_numbers(args) -> None:
             raise InputError(f"{name} must be a finite number, got {v!r}")
     if args.f1 is not None and args.f1 <= 0:
         raise InputError(f"--f1 must be > 0 Hz, got {args.f1:g}")
-    if args.noise < 0:
+    if args.noise is not None and args.noise < 0:
         raise InputError(f"--noise must be >= 0 (a relative error), got {args.noise:g}")
     for name, v in (("--points", args.points), ("--max-points", args.max_points)):
         if v is not None and v < 3:
@@ -273,6 +278,9 @@ def summary_lines(res, *, data: str, grid: str, timing: dict) -> list[str]:
     lines = [f"scan: {data}", f"grid: {grid}",
              f"parameter: {res.parameter} ({res.unit}) over {res.range[0]:g} .. {res.range[1]:g}, "
              f"{len(res.p)} values evaluated"]
+    if res.real_uncertainty is not None:
+        lines.append("noise: per-point from the scan's uncertainty columns (the locus and the "
+                     "boundaries carry their error bars)")
     if res.boundaries:
         for b in res.boundaries:
             unc = "" if b.uncertainty is None else f" +- {b.uncertainty:.2g}"
@@ -355,6 +363,7 @@ def run(args) -> int:
         warnings.simplefilter("always")
         try:
             res = margin(device, family, lo, hi, form=args.form, noise_rel=args.noise,
+                         use_uncertainty=args.noise_model == "per-point",
                          counter="assess" if args.full_assess else "winding", points=points,
                          max_points=max_points)
         except InputError as exc:

@@ -1,13 +1,17 @@
 """``apsam study``: stability maps over a grid of operating points.
 
-``apsam study --scenario NAME|FILE [--set K=V]... --grid-param K=a:b:step|v1,v2,...
-[--grid-param ...] [--tol-sigma 1/s] [--tol-omega rad/s] [--max-points N] [--truth]
+``apsam study --scenario NAME|FILE [--device NAME] [--set K=V]...
+--grid-param K=a:b:step|v1,v2,... [--grid-param ...] [--tol-sigma 1/s] [--tol-omega rad/s]
+[--max-points N] [--truth]
 [--executor local|dask --scheduler ADDRESS] [--workers N] [--resume | --force] [--quiet]
 --out DIR``
 
 For each point of the cartesian product of the ``--grid-param`` axes: an adaptive sweep
 (``apsam sweep --adaptive``), an APSAM assessment on the scenario's grid and, with
-``--truth``, the linearised closed-loop eigenvalue. Writes ``DIR/study.csv``,
+``--truth``, the linearised closed-loop eigenvalue. On a network scenario (``--device
+NAME``): that device's terminal sweep (``apsam sweep --device``) assessed on the network
+seen from its terminal, against the whole's eigenvalues (:mod:`apsam.app.network_study`,
+its key syntax). Writes ``DIR/study.csv``,
 ``DIR/study.json`` and the maps ``DIR/map_sigma.png``, ``DIR/map_frequency.png``.
 
 Exit status: 0 every point done, 1 some points failed (listed on stderr and in the
@@ -28,6 +32,7 @@ from apsam.app.cli.common import (
     check_executor,
     note_first_compile,
 )
+from apsam.app.cli.farm import add_device_option, is_network
 from apsam.errors import InputError
 
 from ..adaptive import DEFAULT_TOL_OMEGA, DEFAULT_TOL_SIGMA
@@ -41,11 +46,16 @@ def register(subparsers) -> None:
         "adaptive virtual frequency sweep and an APSAM assessment (and with --truth the "
         "linearised eigenvalue); CSV, JSON and stability-map figures in --out DIR.")
     add_scenario(p, set_dest="overrides",
-                 set_help="base override group.field=value (repeatable)")
+                 set_help="base override group.field=value (repeatable; on a network "
+                 "scenario the keys of --grid-param)")
+    add_device_option(p, "terminal sweep each point makes, assessed on the network seen "
+                      "from that terminal")
     p.add_argument("--grid-param", action="append", default=[], metavar="K=SPEC",
                    dest="grid_params", required=True,
                    help="grid axis: group.field=a:b:step or group.field=v1,v2,... "
-                   "(repeatable; the grid is their cartesian product)")
+                   "(repeatable; the grid is their cartesian product); on a network "
+                   "scenario device.NAME.count, device.NAME.GROUP.FIELD, bus.NAME.FIELD, "
+                   "branch.FROM:TO.FIELD")
     p.add_argument("--tol-sigma", type=float, default=DEFAULT_TOL_SIGMA, metavar="1/s",
                    help=f"adaptive sweep tolerance on sigma (default {DEFAULT_TOL_SIGMA})")
     p.add_argument("--tol-omega", type=float, default=DEFAULT_TOL_OMEGA, metavar="rad/s",
@@ -85,15 +95,24 @@ def run(args) -> int:
     if args.force:
         _remove_study(out)
     axes = [parse_grid_param(g) for g in args.grid_params]
-    import emt
+    sweep_settings = None
+    if is_network(args):
+        from ..network_study import check_study
 
-    note_first_compile("study", emt.load_scenario(args.scenario, list(args.overrides)).kind,
-                       ["device"])
+        kind = check_study(str(args.scenario), args.device, args.overrides, axes)
+        # only a network study's settings name a device (a device's study's stay as they were)
+        sweep_settings = {"device": args.device}
+    else:
+        import emt
+
+        kind = emt.load_scenario(args.scenario, list(args.overrides)).kind
+    note_first_compile("study", kind, ["device"])
     records = run_study(args.scenario, axes, out, overrides=tuple(args.overrides),
                         tol_sigma=args.tol_sigma, tol_omega=args.tol_omega,
                         max_points=args.max_points, truth=args.truth,
                         executor=args.executor, scheduler=args.scheduler,
-                        workers=args.workers, resume=args.resume, quiet=args.quiet)
+                        workers=args.workers, resume=args.resume, quiet=args.quiet,
+                        sweep_settings=sweep_settings)
     if not args.no_plots:
         write_figures(out, axes, records)
     s = summary(records)

@@ -21,6 +21,7 @@ output's metadata), 2 bad input, 130 interrupted (the partial file stays valid).
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import warnings
@@ -78,8 +79,16 @@ def register(subparsers) -> None:
                    "(default 0.2)")
     p.add_argument("--max-points", type=int, default=None, metavar="N",
                    help="--adaptive: most frequency points (default: no limit)")
-    p.add_argument("--amplitude", type=float, default=0.01, metavar="PU",
-                   help="tone amplitude, pu of rated voltage (default 0.01)")
+    p.add_argument("--amplitude", type=_amplitude, default=0.01, metavar="PU|auto",
+                   help="tone amplitude, pu of rated voltage, or 'auto': per run the largest "
+                   "that stays linear within --linear-target (default 0.01)")
+    p.add_argument("--linear-target", type=float, default=1e-3, metavar="REL",
+                   help="--amplitude auto: nonlinearity allowed per point, relative "
+                   "(default 1e-3)")
+    p.add_argument("--checks", default="default", metavar="SET",
+                   help="per-point error bars from the rig's own checks: default (all four, "
+                   "repeats within +60 %% of the simulated seconds), cheap (no run added), "
+                   "full, none, or a comma list of conditioning,windows,amplitude,step")
     p.add_argument("--settle", type=float, default=None, metavar="S",
                    help="settling time before the FFT window, s (default: the device's)")
     add_workers(p, workers_help="local processes (default: all cores)")
@@ -102,6 +111,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="FILE", help="output .csv or .npz")
     add_device_option(p, "terminal is swept (alone at its network operating point)")
     add_network_at_option(p)
+    p.add_argument("--exact", action="store_true",
+                   help="with --network-at: the network's exact impedance from its "
+                   "linearisation instead of the virtual multi-port sweep")
     p.set_defaults(func=run)
 
 
@@ -118,6 +130,9 @@ def _plan_from(args, f1_hz: float):
 
 
 def run(args) -> int:
+    if getattr(args, "exact", False) and not getattr(args, "network_at", None):
+        raise InputError("--exact applies with --network-at (the network seen from device "
+                         "terminals)")
     if is_network(args):
         return run_sweep_network(args, run, _plan_from)
     out = Path(args.out)
@@ -160,7 +175,9 @@ def run(args) -> int:
                 _round_checkpoint(part, r).unlink(missing_ok=True)
     if args.json:
         print(json.dumps({"out": str(out), "n": len(resp), "failed": failed,
-                          "runs": meta["runs"], "warnings": meta["warnings"]}))
+                          "runs": meta["runs"], "warnings": meta["warnings"],
+                          "uncertainty": meta.get("uncertainty"),
+                          "background": meta.get("background")}, default=str))
     elif not args.quiet:
         print(f"apsam sweep: {len(resp)} frequencies -> {out} "
               f"({meta['runs']['n_runs']} runs)", file=sys.stderr)
@@ -206,6 +223,22 @@ def _check_adaptive_options(args) -> None:
                          "not --plan or --freqs")
 
 
+def _amplitude(text: str):
+    """``--amplitude``: a number (pu) or ``auto``."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither a number (pu) nor 'auto'") \
+            from None
+
+
+def _checks(text: str):
+    """``--checks``: a preset name or a comma list of check names (checked by the sweep)."""
+    return text if "," not in text else tuple(c.strip() for c in text.split(",") if c.strip())
+
+
 def _measure(args, rig, part: Path):
     """The sweep of ``rig`` as the options ask: adaptive, or on the plan of ``--plan``,
     ``--df`` or ``--freqs``, checkpointed next to ``--out``."""
@@ -213,7 +246,8 @@ def _measure(args, rig, part: Path):
                   executor=args.executor, scheduler=args.scheduler, noise=args.noise,
                   seed=args.seed or 0, mirror=not args.no_mirror,
                   multitone=not args.no_multitone, adaptive_step=not args.no_adaptive_step,
-                  resume=args.resume, quiet=args.quiet)
+                  resume=args.resume, quiet=args.quiet, checks=_checks(args.checks),
+                  linear_target=args.linear_target)
     if not args.adaptive:
         return run_sweep(rig, _plan_from(args, rig.f1_hz), checkpoint=part, **common)
     from ..adaptive import DEFAULT_DF0_HZ, DEFAULT_TOL_OMEGA, DEFAULT_TOL_SIGMA, adaptive_sweep

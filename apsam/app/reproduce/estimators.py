@@ -5,8 +5,10 @@ options. Every comparison sentence is computed from the rows beside it.
 
 from __future__ import annotations
 
-from apsam.app.reproduce.cases import SEED_ESTIMATORS
+from apsam.app.reproduce.cases import SEED_ESTIMATORS, CaseKey, Section
+from apsam.app.reproduce.figures import image_lines
 from apsam.app.reproduce.formatting import (
+    NO_ROOT,
     NOT_IN_SEED,
     NOT_RUN_QUICK,
     fnum,
@@ -22,7 +24,15 @@ def frequency_interval(res, figs) -> list[str]:
     out = ["## 4. Frequency-interval study", "",
            "Sweep intervals inside (0, 100) Hz; coarser plans are subsets of the finest sweep "
            "(the same injections). Reference: our eigenvalue (the seed's reference is its own "
-           "finer sweep).", ""]
+           "finer sweep). The assessed column is `apsam assess --noise-model per-point`'s "
+           "critical pole (the other sections keep the default, the estimated level: "
+           "docs/method/verdict.md says why) with its "
+           "1-sigma error bars, propagated from the sweep's per-point bars: the rig's own "
+           "checks of each point (" + _checks_text(s) + "), no model and no eigenvalue. "
+           "\"vs finest\" says whether the difference from the finest interval's assessed "
+           "pole is larger than the combined bars sqrt(u^2 + u_finest^2) (real) or not; the "
+           "coarser plans are subsets of the finest sweep, so their errors are correlated and "
+           "that bar is conservative.", ""]
     seed = s.get("seed") or {}
     run = {fnum(v) for v in s["steps_hz"]}
     rows = []
@@ -34,19 +44,84 @@ def frequency_interval(res, figs) -> list[str]:
             r = ours.get(step)
             if r is None:
                 rows.append([k, step, NOT_RUN_QUICK if step not in run else "", spole(sd, miss),
-                             NOT_RUN_QUICK, NOT_RUN_QUICK, "", ""])
+                             NOT_RUN_QUICK, NOT_RUN_QUICK, "", "", NOT_RUN_QUICK, ""])
                 continue
             rows.append([k, step, r["points"], spole(sd, miss), fpole(r["linear"]["z_o"]),
                          fpole(r["yfit"]["z_o"]),
                          fnum(r["linear"]["error"] and r["linear"]["error"][0], 3),
-                         fnum(r["yfit"]["error"] and r["yfit"]["error"][0], 3)])
+                         fnum(r["yfit"]["error"] and r["yfit"]["error"][0], 3),
+                         fbars(r.get("assessed")), vs_finest_text(r.get("assessed"))])
         ref = (seed.get("reference") or {}).get(k)
         rows.append([k, "reference (seed: its own; ours: the eigenvalue)", "",
-                     spole(ref, miss), fpole(c["eigen"]), fpole(c["eigen"]), "", ""])
+                     spole(ref, miss), fpole(c["eigen"]), fpole(c["eigen"]), "", "",
+                     fpole(c["eigen"]), ""])
     out += table(["Krp", "interval (Hz)", "points", "seed (Table_f_jiange)",
-                  "ours, linear", "ours, yfit", "|d sigma| linear", "|d sigma| yfit"], rows)
-    out += [" ".join(_s4_findings(s, seed)), ""]
+                  "ours, linear", "ours, yfit", "|d sigma| linear", "|d sigma| yfit",
+                  "ours, assessed (sigma +- u, omega +- u)", "vs finest"], rows)
+    out += [" ".join(_s4_findings(s, seed) + _bars_findings(s)), ""]
+    out += image_lines(figs, CaseKey(Section.SIM), "interval",
+                       "Critical pole against the sweep interval, 1-sigma bands")
     return out
+
+
+def _checks_text(s) -> str:
+    """The rig's checks behind the bars (from the sweeps' metadata), as text."""
+    checks = sorted({ch for c in s["cases"] for ch in (c.get("checks") or [])})
+    return ", ".join(checks) if checks else "none recorded: the sweep ran no checks"
+
+
+def fbars(p: dict | None) -> str:
+    """An assessed pole ``sigma +- u, omega +- u`` (1/s, rad/s; the pole alone without
+    bars) and, when the row has it, its assessment's verdict (an unresolved verdict is
+    said so: the pole is then the best reading, not a decision)."""
+    if p is None or p.get("z_o") is None:
+        return NO_ROOT
+    (sg, om), u = p["z_o"], p.get("uncertainty")
+    text = (f"{fpole(p['z_o'])} (no bars)" if u is None else
+            f"{sg:.4g} +- {u[0]:.2g}, {om:.6g} +- {u[1]:.2g}")
+    if "resolved" in p:
+        text += (" (unresolved)" if not p["resolved"] else
+                 " (stable)" if p["stable"] else " (unstable)")
+    return text
+
+
+def vs_finest_text(p: dict | None) -> str:
+    """The "vs finest" cell of an assessed pole (:func:`~apsam.app.reproduce.rows.
+    versus_finest`): ``finest``, ``real (sigma)``/``(omega)``/``(sigma, omega)``, ``within
+    bars`` or ``no bars``."""
+    v = None if p is None else p.get("vs_finest")
+    if v is None:
+        return "no bars"
+    if v["finest"]:
+        return "finest"
+    parts = [n for n, real in zip(("sigma", "omega"), v["real"], strict=True) if real]
+    return f"real ({', '.join(parts)})" if parts else "within bars"
+
+
+def _bars_findings(s) -> list[str]:
+    """The bars' sentences: which differences from the finest interval are real, and how
+    many assessed poles have the eigenvalue within 2 u (a check of the bars, which never
+    read it)."""
+    real, within, inside, total = [], [], 0, 0
+    for c in s["cases"]:
+        for r in c["rows"]:
+            p = r.get("assessed") or {}
+            lab = f"Krp {c['krp']} at {fnum(r['step_hz'])} Hz"
+            v = p.get("vs_finest")
+            if v is not None and not v["finest"]:
+                (real if any(v["real"]) else within).append(lab)
+            if p.get("error") is not None and p.get("uncertainty") is not None:
+                total += 1
+                inside += all(e <= 2.0 * u for e, u in zip(p["error"], p["uncertainty"],
+                                                           strict=True))
+    if not any((r.get("assessed") or {}).get("uncertainty") for c in s["cases"]
+               for r in c["rows"]):
+        return ["No assessed pole has error bars (the sweeps ran without their checks)."]
+    return ["Against the finest interval, the assessed pole moves by more than the bars in "
+            + ("; ".join(real) if real else "no row") + ", within them in "
+            + ("; ".join(within) if within else "no row") + "."
+            f" The eigenvalue lies within 2 u of the assessed pole (both parts) in {inside} "
+            f"of {total} rows."]
 
 
 def _flips(pairs) -> list[str]:
@@ -153,4 +228,4 @@ def _s5_ranking(s, seed) -> list[str]:
     return text
 
 
-__all__ = ["frequency_interval", "response_processing"]
+__all__ = ["fbars", "frequency_interval", "response_processing", "vs_finest_text"]

@@ -16,15 +16,16 @@ from matplotlib.figure import Figure
 from apsam.app.reproduce.cases import CaseKey, Section
 from apsam.app.validation.plots import plot_phase_current
 from apsam.plots.assessment import plot_dt_curves, plot_gnc, plot_idta, plot_trajectory
+from apsam.plots.interval import IntervalSeries, plot_interval_bands
 
 #: The kinds of figure of one case: file-name suffix of each.
 SUFFIX = {"dt": "-dt", "traj": "-trajectory", "idta": "-idta", "gnc": "-gnc",
-          "td": "-phase-a"}
+          "td": "-phase-a", "interval": "-interval"}
 
 
 def figure_key(case: CaseKey, kind: str) -> tuple[CaseKey, str]:
     """The key of a figure in :func:`make_figures`' result: the case and the kind (``"dt"``,
-    ``"traj"``, ``"idta"``, ``"gnc"``, ``"td"``)."""
+    ``"traj"``, ``"idta"``, ``"gnc"``, ``"td"``, ``"interval"``)."""
     return (case, kind)
 
 
@@ -73,6 +74,27 @@ def _sim_figures(key: CaseKey, a, outdir: Path, figs: dict) -> None:
                                              name + SUFFIX["gnc"])
 
 
+def interval_series(s4: dict) -> list[IntervalSeries]:
+    """The interval study's assessed poles (section 4 of ``results.json``) as one
+    :class:`~apsam.plots.interval.IntervalSeries` per Krp (NaN where a pole or its bars are
+    missing), the eigenvalue as reference."""
+    out = []
+    for c in s4.get("cases", []):
+        rows = [r for r in c["rows"] if r.get("assessed") is not None]
+        if not rows:
+            continue
+        z = [r["assessed"]["z_o"] or [math.nan, math.nan] for r in rows]
+        u = [r["assessed"]["uncertainty"] or [math.nan, math.nan] for r in rows]
+        eig = c.get("eigen")
+        out.append(IntervalSeries(
+            label=f"Krp {c['krp']:g}", step_hz=[r["step_hz"] for r in rows],
+            sigma=[v[0] for v in z], omega=[v[1] for v in z],
+            u_sigma=[v[0] for v in u], u_omega=[v[1] for v in u],
+            ref_sigma=None if eig is None else eig[0],
+            ref_omega=None if eig is None else eig[1]))
+    return out
+
+
 def make_figures(study, outdir: Path) -> dict:
     """Write the report's PNG figures; returns :func:`figure_key` -> file name."""
     from ..validation.event_study import result_envelope
@@ -95,6 +117,11 @@ def make_figures(study, outdir: Path) -> dict:
         if key.section is Section.APPENDIX_A or (key.section is Section.FORM
                                                  and key.variant == "impedance"):
             figs[figure_key(key, "idta")] = _save(plot_idta(a), outdir, key.name)
+    series = interval_series(study.results.get("s4") or {})
+    if series:
+        # the whole simulation section's figure (its key has no case, hence no case name)
+        figs[figure_key(CaseKey(Section.SIM), "interval")] = _save(
+            plot_interval_bands(series), outdir, Section.SIM.value + SUFFIX["interval"])
     for key, v in art["validations"].items():
         env = result_envelope(v)
         t_ev = v.excitation.events[0].t if v.excitation.events else None
@@ -104,4 +131,4 @@ def make_figures(study, outdir: Path) -> dict:
     return figs
 
 
-__all__ = ["SUFFIX", "figure_key", "make_figures"]
+__all__ = ["SUFFIX", "figure_key", "interval_series", "make_figures"]

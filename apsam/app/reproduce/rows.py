@@ -127,6 +127,51 @@ def quiet_assess(y, grid, **kw):
         return assess(y, grid, **kw)
 
 
+def assessed_pole(a, f1_hz: float, branch: str, eig: complex) -> dict:
+    """The assessment ``a``'s critical pole on ``branch`` with its 1-sigma uncertainty
+    (``uncertainty`` ``[u_sigma, u_omega]``, 1/s and rad/s, from the per-point error bars
+    when the data have them: ``noise`` says which noise model the assessment used), its
+    verdict and its error against the eigenvalue ``eig`` (JSON)."""
+    cp = a.critical_pole
+    z = None if cp is None else on_branch(cp.zero, f1_hz, branch)
+    u = None if cp is None or cp.uncertainty is None else [float(v) for v in cp.uncertainty]
+    return {"z_o": pair(z), "uncertainty": u, "stable": bool(a.stable),
+            "resolved": bool(a.resolved), "noise": (a.extra.get("noise") or {}).get("model"),
+            "error": None if z is None else [abs(z.real - eig.real), abs(z.imag - eig.imag)]}
+
+
+def versus_finest(rows: list[dict], key: str = "assessed") -> None:
+    """Add ``vs_finest`` to each row's ``rows[i][key]`` pole: its difference from the pole of
+    the finest interval (the smallest ``step_hz`` whose pole has bars), ``d`` =
+    ``[d sigma, d omega]`` (1/s, rad/s), the combined bar ``u = sqrt(u_row^2 + u_finest^2)``
+    per part and ``real`` = ``[|d sigma| > u_sigma, |d omega| > u_omega]``.
+
+    The coarser plans are subsets of the finest sweep, so their errors are positively
+    correlated and the root-sum-of-squares bar overstates the difference's own: a
+    difference called real is larger than the bars (never a noise artefact called real);
+    one within them may still be real. ``vs_finest`` is ``{"finest": True}`` on the finest
+    row and None where a pole or its bars are missing."""
+    with_bars = [r for r in rows if r[key]["z_o"] is not None and r[key]["uncertainty"]
+                 is not None and all(math.isfinite(v) for v in r[key]["uncertainty"])]
+    if not with_bars:
+        for r in rows:
+            r[key]["vs_finest"] = None
+        return
+    fine = min(with_bars, key=lambda r: r["step_hz"])
+    zf, uf = fine[key]["z_o"], fine[key]["uncertainty"]
+    for r in rows:
+        p = r[key]
+        if r is fine:
+            p["vs_finest"] = {"finest": True, "step_hz": float(fine["step_hz"])}
+        elif any(r is w for w in with_bars):
+            d = [p["z_o"][k] - zf[k] for k in (0, 1)]
+            u = [math.hypot(p["uncertainty"][k], uf[k]) for k in (0, 1)]
+            p["vs_finest"] = {"finest": False, "step_hz": float(fine["step_hz"]), "d": d,
+                              "u": u, "real": [bool(abs(d[k]) > u[k]) for k in (0, 1)]}
+        else:
+            p["vs_finest"] = None
+
+
 def estimate(y, grid, estimator: str, form: str = "admittance"):
     """The critical pole by ``estimator`` (:mod:`apsam.critical_pole.estimate`), None if it
     fails."""
@@ -140,5 +185,6 @@ def estimate(y, grid, estimator: str, form: str = "admittance"):
             return None
 
 
-__all__ = ["assessment_summary", "eigen_zero", "estimate", "mean_abs_errors", "pair",
-           "pole_row", "printed_pole", "quiet_assess", "seed_row", "subsample_dense"]
+__all__ = ["assessed_pole", "assessment_summary", "eigen_zero", "estimate", "mean_abs_errors",
+           "pair", "pole_row", "printed_pole", "quiet_assess", "seed_row", "subsample_dense",
+           "versus_finest"]

@@ -35,6 +35,7 @@ from apsam.app.reproduce.cases import (
     sim_key,
 )
 from apsam.app.reproduce.rows import (
+    assessed_pole,
     assessment_summary,
     eigen_zero,
     estimate,
@@ -45,6 +46,7 @@ from apsam.app.reproduce.rows import (
     quiet_assess,
     seed_row,
     subsample_dense,
+    versus_finest,
 )
 from apsam.app.reproduce.seed_tables import printed, seed_rows, seed_table
 from apsam.errors import InputError
@@ -143,7 +145,12 @@ def section3(r: Runner, tables, art) -> dict:
 
 
 def section4(r: Runner, tables, art) -> dict:
-    """Frequency-interval study: 2, 1, 0.5 Hz in the dense band, eigenvalue as reference."""
+    """Frequency-interval study: 2, 1, 0.5 Hz in the dense band, eigenvalue as reference.
+
+    Each row: the linear and yfit estimates (as before) and ``assessed``, the assessment's
+    critical pole with its bars from the sweep's per-point errors and ``vs_finest``
+    (:func:`~apsam.app.reproduce.rows.versus_finest`); each case names the rig's ``checks``
+    behind the bars."""
 
     t = seed_table(tables, "Table_f_jiange")
     seed = {}
@@ -171,8 +178,16 @@ def section4(r: Runner, tables, art) -> dict:
                 est[name] = {"z_o": pair(z),
                              "error": None if z is None else [abs(z.real - eig.real),
                                                               abs(z.imag - eig.imag)]}
-            rows.append({"step_hz": step, "points": len(y), **est})
-        out["cases"].append({"krp": krp, "eigen": pair(eig), "rows": rows})
+            # the assessment's critical pole with the bars of the sweep's own checks: the
+            # per-point noise model here (the other sections keep the estimated level, the
+            # default: docs/method/verdict.md, per-point noise), so that the table says which
+            # of the intervals' differences the measurement itself resolves
+            a = quiet_assess(y, grid, use_uncertainty=True)
+            rows.append({"step_hz": step, "points": len(y), **est,
+                         "assessed": assessed_pole(a, f1, branch, eig)})
+        versus_finest(rows)
+        out["cases"].append({"krp": krp, "eigen": pair(eig), "rows": rows,
+                             "checks": (y_fine.meta.get("uncertainty") or {}).get("checks")})
     return out
 
 
