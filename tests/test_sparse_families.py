@@ -165,10 +165,10 @@ def test_not_significant_margins_name_where_to_measure():
 
 @pytest.mark.xfail(strict=True, reason=(
     "a lightly damped resonance 40-50 % past the data's end (critical zero +1 and +3 1/s at "
-    "dq 1430-1470 Hz, data to 1000 Hz) bends the last samples by ~5 %: at 2 % noise on 60 "
-    "points the accepted model (order 4) leaves it out, no model zero lies past the end and "
-    "apsam.verdict.evidence.end_misfit has too few samples per end to test (END_BAND is a share of "
-    "the linear span): resolved 'stable' for a truth of 2"))
+    "dq 1430-1470 Hz, data to 1000 Hz): at 2 % noise on 60 points its effect on the band is "
+    "within the noise (measured: the end misfit on 12 samples per end z ~ 0.5; the end slope "
+    "of |D| 1.6-1.8 as in cases resolved right; a model with two more poles no further from "
+    "the accepted one past the end than in right cases): resolved 'stable' for a truth of 2"))
 def test_resonance_past_the_end_at_two_percent_is_not_called_stable():
     cases = {c.index: c for c in sf.cases("beyond", 23)}
     for index in (17, 22):
