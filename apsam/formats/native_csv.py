@@ -30,7 +30,8 @@ def csv_columns(kind: str) -> list[str]:
     return ["freq_hz"] + [f"{p}{e}_{part}" for e in _ENTRIES for part in ("re", "im")]
 
 
-def _meta_value(text: str):
+def meta_value(text: str):
+    """A ``# key = value`` line's value: JSON where it parses, else the text itself."""
     try:
         return json.loads(text)
     except ValueError:
@@ -38,7 +39,7 @@ def _meta_value(text: str):
 
 
 def _meta_text(value) -> str:
-    """One-line text of a metadata value that :func:`_meta_value` reads back unchanged.
+    """One-line text of a metadata value that :func:`meta_value` reads back unchanged.
 
     A plain string is written as it is, unless reading it back would change it (it parses as
     JSON, e.g. "50" or "true"; it has surrounding blanks or line breaks): then, like every
@@ -47,7 +48,7 @@ def _meta_text(value) -> str:
     # splitlines() (used by the reader) also breaks at \f, \v, \x1c-\x1e, \x85, \u2028, ...;
     # JSON escapes all of them (ensure_ascii)
     if (isinstance(value, str) and value == value.strip() and len(value.splitlines()) <= 1
-            and _meta_value(value) == value):
+            and meta_value(value) == value):
         return value
     return json.dumps(value)
 
@@ -89,7 +90,7 @@ def _csv_lines(text: str, where: str):
         if line.startswith("#"):
             if header is None and "=" in line:
                 key, _, value = line[1:].partition("=")
-                meta[key.strip()] = _meta_value(value.strip())
+                meta[key.strip()] = meta_value(value.strip())
             continue
         cells = [c.strip() for c in line.split(",")]
         if header is None:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..formats.native_csv import meta_value
 from ..response import FREQ_ATOL_HZ
 
 _PREFIX = {"impedance": "z", "admittance": "y"}
@@ -99,10 +100,7 @@ def _read_csv(path: Path) -> MultiPortResponse:
     for line in text.splitlines():
         if line.startswith("#"):
             key, _, val = line[1:].partition("=")
-            try:
-                meta[key.strip()] = json.loads(val.strip())
-            except ValueError:
-                meta[key.strip()] = val.strip()
+            meta[key.strip()] = meta_value(val.strip())
         elif header is None:
             header = [h.strip() for h in line.split(",")]
         elif line.strip():

@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .assessment import write_figures
+from .margin import sigma_frequency_figure
 
 TWO_PI = 2.0 * np.pi
 #: Name of the file :func:`save_aggregation_figure` writes (without extension).
@@ -40,10 +41,7 @@ def plot_aggregation_error(data: dict, ax=None) -> Figure:
     matplotlib.figure.Figure
     """
     if ax is None:
-        fig = Figure(figsize=(6.4, 5.6))
-        fig.subplots_adjust(left=0.14, right=0.96, bottom=0.1, top=0.93, hspace=0.12)
-        ax_s = fig.add_subplot(2, 1, 1)
-        ax_f = fig.add_subplot(2, 1, 2, sharex=ax_s)
+        fig, ax_s, ax_f = sigma_frequency_figure(left=0.14)
     else:
         fig, ax_s = ax.figure, ax
         ax_f = ax.twinx()

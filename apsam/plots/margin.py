@@ -46,6 +46,15 @@ def _unresolved_spans(p: np.ndarray, resolved: np.ndarray) -> list[tuple[float, 
     return spans
 
 
+def sigma_frequency_figure(left: float = 0.13):
+    """``(figure, sigma axes, frequency axes)``: two panels sharing the abscissa, sigma above
+    (the layout of a locus against a parameter)."""
+    fig = Figure(figsize=(6.4, 5.6))
+    fig.subplots_adjust(left=left, right=0.96, bottom=0.1, top=0.93, hspace=0.12)
+    ax_s = fig.add_subplot(2, 1, 1)
+    return fig, ax_s, fig.add_subplot(2, 1, 2, sharex=ax_s)
+
+
 def plot_locus(result, ax=None) -> Figure:
     """The critical zero's locus against the parameter.
 
@@ -61,10 +70,7 @@ def plot_locus(result, ax=None) -> Figure:
     matplotlib.figure.Figure
     """
     if ax is None:
-        fig = Figure(figsize=(6.4, 5.6))
-        fig.subplots_adjust(left=0.13, right=0.96, bottom=0.1, top=0.93, hspace=0.12)
-        ax_s = fig.add_subplot(2, 1, 1)
-        ax_f = fig.add_subplot(2, 1, 2, sharex=ax_s)
+        fig, ax_s, ax_f = sigma_frequency_figure()
     elif isinstance(ax, Sequence):
         ax_s, ax_f = ax[0], ax[1]
         fig = ax_s.figure
