@@ -58,9 +58,15 @@ MIN_RESOLVED = {("stable-in", 0.0): 0.9, ("stable-in", 0.005): 0.8, ("stable-in"
 
 #: Share of the cases (resolved or not) whose reported critical pole is the LC zero within 3
 #: of its reported uncertainties. Measured: 10/10 clean and at 0.5 %; at 2 % 7/10 (stable:
-#: the others' critical pole is another, insignificant zero, so the case is unresolved; 4 of
-#: the 6 tested) and 10/10 (unstable).
-MIN_FOUND = {0.0: 0.9, 0.005: 0.8, 0.02: 0.6}
+#: the others' critical pole is another, insignificant zero, so the case is unresolved) and
+#: 10/10 (unstable). Of the 6 stable cases tested at 2 %: 4 with this machine's kernels, 3
+#: with OpenBLAS's Sandybridge kernels and numba's generic CPU (which of the insignificant
+#: zeros is rightmost in an unresolved case is decided by rounding), so the floor is one case
+#: below the lower: 2 of 6. A resolved case must name the LC zero whatever the machine (the
+#: assertion in the loop).
+MIN_FOUND = {("stable-in", 0.0): 0.9, ("stable-in", 0.005): 0.8, ("stable-in", 0.02): 0.3,
+             ("unstable-in", 0.0): 0.9, ("unstable-in", 0.005): 0.8,
+             ("unstable-in", 0.02): 0.6}
 
 
 @functools.cache
@@ -197,7 +203,7 @@ def test_in_data_family(name, rel):
         assert ok, (i, cp, case.lc_zero)
         right += 1
     assert right / len(cases) >= MIN_RESOLVED[(name, rel)], (right, len(cases))
-    assert found / len(cases) >= MIN_FOUND[rel], (found, len(cases))
+    assert found / len(cases) >= MIN_FOUND[(name, rel)], (found, len(cases))
 
 
 SCAN_TO = re.compile(r"extend the scan to (-?\d+) Hz")
