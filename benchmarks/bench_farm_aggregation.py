@@ -27,11 +27,9 @@ import copy
 import platform
 import sys
 import time
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -47,7 +45,7 @@ from apsam.app.farm_assessment import (  # noqa: E402
 )
 from apsam.network import assess_network  # noqa: E402
 from apsam.plots.aggregation import save_aggregation_figure  # noqa: E402
-from emt.farm.description import network_from_mapping  # noqa: E402
+from emt.farm.description import network_from_mapping, read_network_mapping  # noqa: E402
 from emt.farm.equilibrium import operating_point  # noqa: E402
 from emt.farm.linear import eigen  # noqa: E402
 from emt.farm.packing import pack_network  # noqa: E402
@@ -59,8 +57,7 @@ UNIT_SET = {"grid": {"r_line_ohm": 0.0, "l_line_h": 0.0, "cs": 0.0}, "solver": {
 
 
 def _toml(name: str) -> dict:
-    return tomllib.loads(resources.files("emt.farm").joinpath("scenarios", f"{name}.toml")
-                         .read_text())
+    return read_network_mapping(name)[0]
 
 
 def _entry(name, bus, wind, count=1) -> dict:
@@ -97,7 +94,7 @@ def solve(mapping: dict, assess: bool) -> dict:
     out = {"lam": lam, "cpu_eig": time.process_time() - t0, "pole": None}
     if assess:
         t1 = time.process_time()
-        net = assessment_network(fp, op)
+        net = assessment_network(fp)
         f = np.asarray(farm_plan(fp.network.f_hz).freq_hz, dtype=float)
         a = assess_network(exact_device_scans(fp, op, f), net)
         z = subsynchronous_zero(a, lam, fp.network.f_hz)

@@ -76,7 +76,7 @@ def _case(devices, c_factor=1.0):
     fp = pack_network(network_from_mapping(_mapping(devices, c_factor), "small-farm"))
     op = operating_point(fp)
     e = eigen(fp, op.x0, op.pdev)
-    net = assessment_network(fp, op)
+    net = assessment_network(fp)
     a = assess_network(exact_device_scans(fp, op, _plan()), net)
     return fp, op, e, net, a, compare(a, net, e)
 
@@ -140,7 +140,7 @@ def test_assessment_network_is_the_simulators_z_net_with_counts():
     devs = (("u", "fa", 9.0, 3), ("w2", "fb", 7.0, 1))
     fp = pack_network(network_from_mapping(_mapping(devs), "small-farm"))
     op = operating_point(fp)
-    net = assessment_network(fp, op)
+    net = assessment_network(fp)
     ref = network_ports(fp, op, [0, 1])
     assert net.port_labels() == ref.port_labels() and net.counts == (3, 1)
     f = np.array([-987.3, -40.1, 3.3, 17.0, 44.9, 57.2, 96.5, 640.0])

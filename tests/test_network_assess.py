@@ -316,7 +316,7 @@ def test_wind_farm_z_net_is_the_simulators():
     from emt.farm.report import solve_network
 
     fp, op, _ = solve_network("wind-farm")
-    net = assessment_network(fp, op)
+    net = assessment_network(fp)
     ref_ports = network_ports(fp, op, list(range(10)))
     assert net.port_labels() == ref_ports.port_labels()
     f = np.array([-987.3, -310.0, -40.1, 3.3, 17.0, 44.9, 57.2, 96.5, 160.0, 640.0])

@@ -45,7 +45,7 @@ def farm_plan(f1_hz: float = 50.0):
     return make_plan(sorted(freqs), f1_hz, "farm: 1 Hz, 1/20 Hz near 0, f1, 2 f1")
 
 
-def assessment_network(fp, op=None) -> AssessmentNetwork:
+def assessment_network(fp) -> AssessmentNetwork:
     """The packed simulator network ``fp`` (:func:`emt.farm.packing.pack_network`) as an
     assessment network with every device entry a port.
 
@@ -58,10 +58,8 @@ def assessment_network(fp, op=None) -> AssessmentNetwork:
     Parameters
     ----------
     fp : emt.farm.packing.FarmPack
-    op : emt.farm.equilibrium.FarmOperatingPoint, optional
-        Not used: the network is linear and passive, its Z_net does not depend on the
-        operating point (accepted for the call shape of :func:`emt.farm.network_port.
-        network_ports`).
+        (No operating point: the network is linear and passive, its Z_net does not depend
+        on it.)
 
     Returns
     -------
@@ -70,7 +68,6 @@ def assessment_network(fp, op=None) -> AssessmentNetwork:
     """
     from emt.devices.dfig.packing import network_rlc
 
-    del op
     net = fp.network
     data = {"network": {"name": net.name, "f_hz": net.f_hz},
             "bus": [{"name": b.name, "v_kv": b.v_kv, "infinite": b.infinite,

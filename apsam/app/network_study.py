@@ -21,8 +21,6 @@ import copy
 import dataclasses
 import math
 from collections.abc import Sequence
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 
@@ -39,23 +37,6 @@ BRANCH_FIELDS = ("r_ohm", "l_h", "c_series_f", "tap")
 #: eigen-solver's rounding on the reduced network's ~170 states is ~1e-9 of its 2e4 rad/s
 #: spread; 1e-6 is far above it and far below any damping the assessment resolves.
 AXIS_TOL = 1e-6
-
-
-def _mapping(scenario: str) -> tuple[dict, str]:
-    """The parsed TOML of a network scenario (built-in name or file) and its label (the
-    reading of :func:`emt.farm.description.load_network`, kept as a mapping to override)."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
-    from emt.farm.description import builtin_networks
-
-    name = str(scenario)
-    if name in builtin_networks():
-        text = resources.files("emt.farm").joinpath("scenarios", f"{name}.toml").read_text()
-    else:
-        text = Path(name).read_text()
-    return tomllib.loads(text), name
 
 
 def _target(data: dict, key: str):
@@ -105,9 +86,9 @@ def apply_overrides(scenario: str, overrides: Sequence[str]):
         For a key that reaches nothing (one line naming it), a count that is not a positive
         integer, or a value the network's own checks refuse.
     """
-    from emt.farm.description import network_from_mapping
+    from emt.farm.description import network_from_mapping, read_network_mapping
 
-    data, where = _mapping(scenario)
+    data, where = read_network_mapping(scenario)
     data = copy.deepcopy(data)
     for item in overrides:
         key, _, text = str(item).partition("=")

@@ -240,6 +240,13 @@ def network_from_mapping(data: Mapping, where: str) -> Network:
 
 def load_network(name_or_path: str) -> Network:
     """Load a built-in network scenario (:func:`builtin_networks`) or a network TOML file."""
+    return network_from_mapping(*read_network_mapping(name_or_path))
+
+
+def read_network_mapping(name_or_path: str) -> tuple[dict, str]:
+    """The parsed TOML of a built-in network scenario or a network file, and where it came
+    from (the name for errors): what :func:`network_from_mapping` builds from, kept as a
+    mapping for callers that override values first."""
     name = str(name_or_path)
     if name in builtin_networks():
         text = resources.files("emt.farm").joinpath("scenarios", f"{name}.toml").read_text()
@@ -254,4 +261,4 @@ def load_network(name_or_path: str) -> Network:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{where}: invalid TOML ({exc})") from None
-    return network_from_mapping(data, where)
+    return data, where

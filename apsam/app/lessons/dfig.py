@@ -17,12 +17,16 @@ from matplotlib.figure import Figure
 
 from apsam.app import models
 from apsam.app.branches import dq_on_branch, mirror_omega, reported_branch
-from apsam.app.lessons.labels import spread_labels
-from apsam.app.lessons.synthetic import F1_HZ, lesson_device, lesson_grid, plan_hz
+from apsam.app.lessons.synthetic import (
+    F1_HZ,
+    dt_idta_figure,
+    lesson_device,
+    lesson_grid,
+    plan_hz,
+)
 from apsam.assess import assess
 from apsam.critical_pole.estimate import estimate_critical_pole
 from apsam.grid import SeriesRLC
-from apsam.plots.assessment import plot_dt_curves, plot_idta
 from apsam.response import FrequencyResponse
 from apsam.synthetic import devices as synthetic
 
@@ -269,12 +273,7 @@ def compensation_view(y: FrequencyResponse, cs_uf: float = 800.0) -> Figure:
     """Callback: DT curves (0-15 Hz) and IDTA of the swept DFIG at ``cs_uf`` (uF)."""
     c = compensation_case(y, cs_uf)
     a = c["assessment"]
-    fig = Figure(figsize=(10, 4.0))
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.84, wspace=0.25)
-    ax1, ax2 = fig.subplots(1, 2)
-    plot_dt_curves(a, ax=ax1, fmin_hz=0.0, fmax_hz=15.0)
-    spread_labels(ax1)
-    plot_idta(a, ax=ax2)
+    fig, ax2 = dt_idta_figure(a, 0.0, 15.0)
     ax2.legend(loc="best", fontsize=8)
     cp = c["critical_pole"]
     cp_txt = "none" if cp is None else f"{cp.real:+.3f} {cp.imag:+.2f}j 1/s"

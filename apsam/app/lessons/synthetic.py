@@ -189,16 +189,24 @@ def coupling_case(k: float = 1.0, step_hz: float = 0.5) -> dict:
             "exact_rhp_zeros": int(np.sum(z.real > 0))}
 
 
+def dt_idta_figure(a, fmin_hz: float, fmax_hz: float) -> tuple[Figure, object]:
+    """The lessons' two-panel view of an assessment ``a``: its DT curves over ``fmin_hz`` to
+    ``fmax_hz`` (Hz; labels spread) beside its IDTA diagram; returns the figure and the IDTA
+    axes (the callers add their own lines, legend and title there)."""
+    fig = Figure(figsize=(10, 4.0))
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.84, wspace=0.25)
+    ax1, ax2 = fig.subplots(1, 2)
+    plot_dt_curves(a, ax=ax1, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
+    spread_labels(ax1)
+    plot_idta(a, ax=ax2)
+    return fig, ax2
+
+
 def coupling_view(k: float = 1.0) -> Figure:
     """Callback: DT curves near f1 and the IDTA diagram with the coupling scaled by ``k``."""
     c = coupling_case(k)
     a = c["assessment"]
-    fig = Figure(figsize=(10, 4.0))
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.84, wspace=0.25)
-    ax1, ax2 = fig.subplots(1, 2)
-    plot_dt_curves(a, ax=ax1, fmin_hz=35.0, fmax_hz=65.0)
-    spread_labels(ax1)
-    plot_idta(a, ax=ax2)
+    fig, ax2 = dt_idta_figure(a, 35.0, 65.0)
     ax2.legend(loc="best", fontsize=8)
     cp = a.critical_pole
     cp_txt = "none" if cp is None else f"{cp.real:+.3f} 1/s"
@@ -302,12 +310,7 @@ def idta_view(sigma: float = -0.5, step_hz: float = 1.0) -> Figure:
     """Callback: DT curves, the by-hand IDTA beside apsam's, for rightmost zero ``sigma``."""
     c = idta_case(sigma, step_hz)
     a = c["assessment"]
-    fig = Figure(figsize=(10, 4.0))
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.84, wspace=0.25)
-    ax1, ax2 = fig.subplots(1, 2)
-    plot_dt_curves(a, ax=ax1, fmin_hz=20.0, fmax_hz=80.0)
-    spread_labels(ax1)
-    plot_idta(a, ax=ax2)
+    fig, ax2 = dt_idta_figure(a, 20.0, 80.0)
     lv = c["levels"]
     if lv:
         ax2.plot(np.arange(1, len(lv) + 1), lv, "x--", color="tab:purple", ms=8,
