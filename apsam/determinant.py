@@ -24,8 +24,20 @@ def det2(m: np.ndarray) -> np.ndarray:
 
 
 def return_difference_det(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """``det(I + first @ second)`` for stacks of 2x2 matrices, ``(n, 2, 2) -> (n,)``."""
-    return det2(np.eye(2) + np.asarray(first) @ np.asarray(second))
+    """``det(I + first @ second)`` for stacks of 2x2 matrices, ``(n, 2, 2) -> (n,)``.
+
+    The four entries of ``I + first @ second`` written out: the same sums as the matrix
+    product, without its per-call set-up (the critical-pole search evaluates D at one to
+    three points at a time, ~1e5 times per noisy scan)."""
+    a = np.asarray(first)
+    b = np.asarray(second)
+    a00, a01, a10, a11 = a[..., 0, 0], a[..., 0, 1], a[..., 1, 0], a[..., 1, 1]
+    b00, b01, b10, b11 = b[..., 0, 0], b[..., 0, 1], b[..., 1, 0], b[..., 1, 1]
+    m00 = 1.0 + (a00 * b00 + a01 * b10)
+    m01 = a00 * b01 + a01 * b11
+    m10 = a10 * b00 + a11 * b10
+    m11 = 1.0 + (a10 * b01 + a11 * b11)
+    return m00 * m11 - m01 * m10
 
 
 def determinant_from_matrices(z_grid: np.ndarray, y_dfig: np.ndarray,

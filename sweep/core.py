@@ -12,6 +12,7 @@ its checks (:mod:`sweep.uncertainty`) and a background's baseline subtracted
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import warnings
 from collections.abc import Sequence
@@ -29,6 +30,8 @@ from .injection import InjectionDesign, SweepDesign, add_noise, assemble, design
 from .plan import FrequencyPlan, explicit_plan, make_plan, seed_plan
 from .result import SweepResult
 from .rig import Rig, as_rig
+from .settling import TARGET as SETTLE_TARGET
+from .settling import settle_by_windows
 from .specs import RunSpec
 from .uncertainty import BUDGETS, CHECKS, CheckPlan, estimate, plan_checks, resolve_checks
 
@@ -68,7 +71,8 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
               quiet: bool = True, in_process: bool | None = None,
               checks="default", baseline: bool | None = None,
               avoid_background: bool | None = None, amplitude_max: float = 0.05,
-              linear_target: float = 1e-3, check_budget: float | None = None) -> SweepResult:
+              linear_target: float = 1e-3, check_budget: float | None = None,
+              settle_target: float = SETTLE_TARGET) -> SweepResult:
     """Measure the MSD admittance of a device by a virtual frequency sweep.
 
     Parameters
@@ -79,36 +83,35 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
     plan : FrequencyPlan, "seed", str or sequence
         The frequencies (see :func:`resolve_plan`).
     amplitude : float or "auto"
-        Tone amplitude, pu of rated voltage (default 0.01), shared by a run's tones.
+        Tone amplitude, pu of rated voltage (default 0.01), shared by a run's tones;
         ``"auto"``: per run pair and axis by the linearity check (:mod:`sweep.amplitude`),
-        from ``amplitude_max`` (pu, default 0.05, the seed's limit) down until the column
-        error ``4/3 ||Y(a) - Y(a/2)|| / ||Y(a)||`` is below ``linear_target`` (default
-        1e-3); implies the amplitude check; no checkpoint, no background.
-    settle_s : float, optional
-        Settling time before the FFT window, s (default: the device's).
+        from ``amplitude_max`` (pu, default 0.05) down to a column error below
+        ``linear_target`` (default 1e-3); adds the amplitude check; no checkpoint, no background.
+    settle_s, settle_target : float or "auto", float
+        Settling time before the FFT window, s (default: the device's); ``"auto"``: longer
+        where the windows check sees more than ``settle_target`` (1e-4) (:mod:`sweep.settling`).
     workers, executor, scheduler, in_process
-        Where the runs execute (:func:`sweep.executor.execute`): ``workers`` local
-        processes (default all cores), or ``executor="dask"`` on ``scheduler``.
+        Where the runs execute (:func:`sweep.executor.execute`): ``workers`` local processes
+        (default all cores), or ``executor="dask"`` on ``scheduler``.
     noise, seed : float, int
         Relative noise on the spectra (0: none) and its seed (:func:`add_noise`).
     mirror, multitone, adaptive_step, max_tones, points_per_cycle
         Run-saving tricks and their limits (:class:`InjectionDesign`).
     checkpoint, resume, quiet
-        Checkpoint file (a JSON line per finished run; None: in memory); continue it
-        without recomputing its finished runs; no progress bar.
+        Checkpoint file (a JSON line per finished run; None: in memory), continued without
+        recomputing its finished runs; no progress bar.
     checks, check_budget
-        The rig's own checks behind the error bars (:mod:`sweep.uncertainty`): a preset
-        of :data:`~sweep.uncertainty.PRESETS`, names of :data:`~sweep.uncertainty.CHECKS`
-        or None; the largest share of the main runs' simulated seconds the repeats add
-        (default: the preset's :data:`~sweep.uncertainty.BUDGETS`, else no limit). The
-        checks never change the measured matrix.
+        The rig's own checks behind the error bars (:mod:`sweep.uncertainty`: a preset of
+        its ``PRESETS``, names of its ``CHECKS`` or None; they never change the matrix); the
+        largest share of the main runs' simulated seconds the repeats add (default: the
+        preset's ``BUDGETS``, else no limit).
     baseline : bool, optional
-        Subtract a zero-injection baseline run per distinct time grid of the runs at their
-        bins (:mod:`sweep.background`). Default: when the rig has a background.
+        Subtract a zero-injection baseline run per time grid of the runs at their bins
+        (:mod:`sweep.background`); default: when the rig has a background.
     avoid_background : bool, optional
         Pack the tones clear of the background's dq offsets, every window holding whole
-        periods of it (:attr:`InjectionDesign.avoid_hz`, ``periodic_hz``): more runs,
-        longer windows. Default: as ``baseline``.
+        periods of it (:attr:`InjectionDesign.avoid_hz`, ``periodic_hz``; more runs, longer
+        windows); default: as ``baseline``.
 
     Returns
     -------
@@ -119,26 +122,37 @@ def run_sweep(scenario_or_runner, plan="seed", *, amplitude: float = 0.01,
     rig: Rig = as_rig(scenario_or_runner, overrides)
     auto, amplitude, checks = _amplitude_mode(rig, amplitude, checks, checkpoint, amplitude_max,
                                               baseline)
+    settle_auto, settle_s, checks = _settle_mode(rig, settle_s, checks, baseline, settle_target)
     fplan, design, sd, baseline = _design(
         rig, plan, baseline, avoid_background, noise, amplitude=amplitude, settle_s=settle_s,
         mirror=mirror, multitone=multitone, adaptive_step=adaptive_step, max_tones=max_tones,
         points_per_cycle=points_per_cycle)
     run_kw = dict(workers=workers, executor=executor, scheduler=scheduler, in_process=in_process)
-    sd, cplan, runs, of, records, failures, amp_design = _measure(
+    sd, cplan, runs, of, records, failures, amp_design, settle_design = _measure(
         rig, fplan, sd, checks, auto=auto, target=linear_target, budget=check_budget,
-        baseline=baseline, checkpoint=checkpoint, resume=resume, quiet=quiet, run_kw=run_kw)
+        baseline=baseline, checkpoint=checkpoint, resume=resume, quiet=quiet, run_kw=run_kw,
+        settle_target=settle_target if settle_auto else None)
     # the warnings of subtract, _assemble and estimate name the caller's line: called here
     measured = {r.index: r for r in cplan.all_runs}
     records, bg = subtract(records, measured, of) if baseline else (records, None)
     main = {k: r for k, r in records.items() if k < len(sd.runs)}
     ok, mat, ill, failed = _assemble(sd, main, failures, noise=noise, seed=seed)
     meta = _meta(rig, design, fplan, sd, ill, failed, noise=noise, seed=seed, baseline=baseline,
-                 bg=bg, baselines=runs[len(measured):], amp_design=amp_design)
-    u = None
-    if cplan.checks:    # the bars from the noise-free matrix (the seeded noise is a check's)
-        clean = mat if noise == 0 else _assemble(sd, main, {}, noise=0.0, seed=seed)[1]
-        u, meta["uncertainty"] = estimate(cplan, records, clean, ok, noise=float(noise))
+                 bg=bg, baselines=runs[len(measured):], amp_design=amp_design,
+                 settle_design=settle_design)
+    u = _bars(cplan, sd, main, records, mat, ok, meta, noise=noise, seed=seed)
     return SweepResult(fplan.freq_hz[ok], mat[ok], f1_hz=rig.f1_hz, meta=meta, uncertainty=u)
+
+
+def _bars(cplan: CheckPlan, sd: SweepDesign, main: dict, records: dict, mat: np.ndarray,
+          ok: np.ndarray, meta: dict, *, noise: float, seed: int) -> np.ndarray | None:
+    """The checks' per-point bars (None without checks), their summary into ``meta``: from
+    the noise-free matrix (the seeded noise is a check's, ``conditioning``)."""
+    if not cplan.checks:
+        return None
+    clean = mat if noise == 0 else _assemble(sd, main, {}, noise=0.0, seed=seed)[1]
+    u, meta["uncertainty"] = estimate(cplan, records, clean, ok, noise=float(noise))
+    return u
 
 
 def _amplitude_mode(rig: Rig, amplitude, checks, checkpoint, amplitude_max: float,
@@ -156,6 +170,24 @@ def _amplitude_mode(rig: Rig, amplitude, checks, checkpoint, amplitude_max: floa
                          "baseline (yet)")
     return True, amplitude_max, tuple(c for c in CHECKS
                                       if c in (*resolve_checks(checks), "amplitude"))
+
+
+def _settle_mode(rig: Rig, settle_s, checks, baseline, target: float):
+    """``(auto, settle_s, checks)``: ``settle_s="auto"`` checked, starting from the device's
+    settling time with the ``windows`` check added; a number or None passed through."""
+    if not isinstance(settle_s, str):
+        return False, settle_s, checks
+    if settle_s != "auto":
+        raise InputError(f"--settle must be a number of seconds or 'auto', got {settle_s!r}")
+    if not (math.isfinite(target) and target > 0):
+        raise InputError(f"settle target must be > 0, got {target}")
+    if baseline or rig.background:
+        # a longer run would need its own zero-injection baseline: not built
+        raise InputError("settle='auto' takes no background and no baseline (yet)")
+    resolved = resolve_checks(checks)
+    if "windows" in resolved:
+        return True, None, checks  # a preset keeps its budget
+    return True, None, tuple(c for c in CHECKS if c in (*resolved, "windows"))
 
 
 def _design(rig: Rig, plan, baseline, avoid_background, noise,
@@ -176,13 +208,32 @@ def _design(rig: Rig, plan, baseline, avoid_background, noise,
 
 def _measure(rig: Rig, fplan: FrequencyPlan, sd: SweepDesign, checks, *, auto: bool,
              target: float, budget, baseline, checkpoint, resume: bool, quiet: bool,
-             run_kw: dict):
-    """The check runs and baselines of ``sd`` planned and every run executed.
+             run_kw: dict, settle_target: float | None = None):
+    """The check runs and baselines of ``sd`` planned and every run executed; with
+    ``settle_target``, the runs left above it measured again with longer settling times
+    (:func:`sweep.settling.settle_by_windows`).
 
     Returns ``(design, check plan, runs, run -> its baseline, records, failures,
-    amplitude design summary or None)``; ``design`` is ``sd`` but for
-    ``amplitude="auto"``, whose design measures the main runs as it chooses their
-    amplitudes (:func:`_auto_amplitude`)."""
+    amplitude design summary or None, settling summary or None)``; ``design`` is ``sd`` but
+    for ``amplitude="auto"``, whose design measures the main runs as it chooses their
+    amplitudes (:func:`_auto_amplitude`), and for longer settling times."""
+    out = _measured(rig, fplan, sd, checks, auto=auto, target=target, budget=budget,
+                    baseline=baseline, checkpoint=checkpoint, resume=resume, quiet=quiet,
+                    run_kw=run_kw)
+    if settle_target is None:
+        return (*out, None)
+    sd, cplan, runs, of, records, failures, amp_design = out
+    cplan, records, failures, settled = settle_by_windows(
+        rig, cplan, records, failures, target=settle_target, **run_kw)
+    sd = dataclasses.replace(sd, runs=tuple(dataclasses.replace(r, windows=m.windows) for r, m
+                                            in zip(cplan.design.runs, sd.runs, strict=True)))
+    return sd, cplan, runs, of, records, failures, amp_design, settled
+
+
+def _measured(rig: Rig, fplan: FrequencyPlan, sd: SweepDesign, checks, *, auto: bool,
+              target: float, budget, baseline, checkpoint, resume: bool, quiet: bool,
+              run_kw: dict):
+    """:func:`_measure` but the settling."""
     if auto:
         sd, cplan, records, failures, amp_design = _auto_amplitude(
             rig, sd, checks, target=target, run_kw=run_kw)
@@ -346,7 +397,8 @@ def _assemble(sd: SweepDesign, records: dict[int, dict], failures: dict[int, dic
 
 def _meta(rig: Rig, design: InjectionDesign, fplan: FrequencyPlan, sd: SweepDesign,
           ill: list, failed: list, *, noise: float, seed: int, baseline, bg: dict | None,
-          baselines: Sequence[RunSpec], amp_design: dict | None) -> dict:
+          baselines: Sequence[RunSpec], amp_design: dict | None,
+          settle_design: dict | None = None) -> dict:
     """The sweep's ``meta``: settings, runs, noise, ill-conditioned and failed points, the
     background (its ``baselines`` run and ``bg``, their summary) and the amplitude design."""
     meta = {
@@ -376,4 +428,7 @@ def _meta(rig: Rig, design: InjectionDesign, fplan: FrequencyPlan, sd: SweepDesi
     if amp_design is not None:
         meta["amplitude_pu"] = "auto"
         meta["amplitude_design"] = amp_design
+    if settle_design is not None:
+        meta["settle_s"] = "auto"
+        meta["settle_design"] = {"initial_s": design.settle_s, **settle_design}
     return meta

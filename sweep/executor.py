@@ -19,6 +19,7 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import signal
+import threading
 import time
 import traceback
 from collections.abc import Iterable, Iterator
@@ -162,14 +163,44 @@ def local_pool(workers: int) -> cf.ProcessPoolExecutor:
                                        initializer=_worker_init, initargs=(os.getpid(),))
         _POOL_WORKERS = workers
         # a fork-based pool forks all its workers on the first submit: do it now, with
-        # SIGINT blocked so that no child can receive one before its initializer ran (a
-        # signal arriving meanwhile stays pending in the parent and is delivered below)
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
+        # SIGINT blocked so that no child can receive one before its initializer ran, and
+        # any Ctrl-C meanwhile held until every worker is registered (:func:`_held_sigint`)
+        with _held_sigint():
             _POOL.submit(int)
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
     return _POOL
+
+
+@contextmanager
+def _held_sigint():
+    """SIGINT blocked in this thread and its Python handler held until the block's end,
+    then run once if a Ctrl-C came meanwhile.
+
+    Blocking the signal alone is not enough: a mask is per thread, so a Ctrl-C sent to the
+    process group reaches another thread of this process (OpenBLAS's, numba's), whose C
+    handler trips Python's flag, and the main thread raised KeyboardInterrupt at its next
+    bytecode, inside the executor's loop that forks the workers: a worker forked but not
+    yet entered in the pool's table was never killed or reaped, died with its parent (its
+    PDEATHSIG) and was left a zombie (CI: once in 20 interrupts of ``apsam study``)."""
+
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is None):
+        # handlers run in the main thread only; None: a handler not set from Python, which
+        # could not be put back
+        yield
+        return
+    came = []
+    before = signal.signal(signal.SIGINT, lambda signum, frame: came.append(signum))
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # one pending runs `came` now
+        signal.signal(signal.SIGINT, before)
+    if came:
+        if callable(before):
+            before(signal.SIGINT, None)  # the command's own Ctrl-C handling, now
+        elif before == signal.SIG_DFL:
+            signal.raise_signal(signal.SIGINT)
 
 
 def _close_pool() -> None:

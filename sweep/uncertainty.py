@@ -45,7 +45,8 @@ from .errors import InputError
 from .extraction import assemble
 from .specs import RunSpec, SweepDesign
 
-__all__ = ["CHECKS", "PRESETS", "CheckPlan", "estimate", "plan_checks", "resolve_checks"]
+__all__ = ["CHECKS", "PRESETS", "CheckPlan", "estimate", "plan_checks", "resolve_checks",
+           "window_transient"]
 
 #: Every check, in the order they are reported.
 CHECKS = ("conditioning", "windows", "amplitude", "step")
@@ -343,6 +344,14 @@ def _conditioning(sd: SweepDesign, spectra: dict, y: np.ndarray, noise: float):
 
 def _windows(sd: SweepDesign, records: dict, y: np.ndarray) -> np.ndarray:
     """The ``windows`` check's estimate of the transient left in the main window."""
+    return window_transient(sd, records, y)[0]
+
+
+def window_transient(sd: SweepDesign, records: dict,
+                     y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ``windows`` check per entry: ``(err, r)``, the relative transient left in the main
+    window (n, 2, 2) and its growth ratio per window shift going earlier (``r > 1``: a
+    decaying transient; NaN where it cannot be told). :mod:`sweep.settling` reads ``r``."""
     sp1, sp2 = {}, {}
     for k, rec in records.items():
         w = rec.get("windows")
@@ -356,7 +365,7 @@ def _windows(sd: SweepDesign, records: dict, y: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         r = d2 / d1
     err = np.where(np.isfinite(r) & (r > MIN_DECAY), d1 / (r - 1.0), d1)
-    return np.nan_to_num(_rel(err, y))
+    return np.nan_to_num(_rel(err, y)), r
 
 
 def _amplitude(sd: SweepDesign, records: dict, plan: CheckPlan, y: np.ndarray):

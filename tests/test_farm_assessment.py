@@ -10,8 +10,9 @@ References, each independent of the code under test:
 
 The devices' admittances are the exact linearisations at their terminals
 (:func:`emt.farm.linear.terminal_state_space`), not sweeps: cheap, and what the rig measures
-to 1e-4 (``tests/test_farm_terminal.py``); the sweeps' path is ``benchmarks/
-bench_farm_aggregation.py`` and ``farm_assessment(..., exact=False)``.
+to 1e-4 (``tests/test_farm_terminal.py``); but for the last test, the farm study of the
+aggregated farm from its own sweep (``apsam study --scenario wind-farm-aggregated``; the
+detailed farm's, ten sweeps, is in the closing note and ``docs/network.md``).
 """
 
 from __future__ import annotations
@@ -163,3 +164,35 @@ def test_aggregation_figure_draws_the_given_data():
     assert [list(line.get_ydata()) for line in ax.get_lines()[:2]] == [[-3.0, -3.2],
                                                                        [-3.0, -3.1]]
     assert len(plot_aggregation_error(data).axes) == 2
+
+
+def test_the_aggregated_farm_from_its_own_sweep_is_the_whole_eigenvalues(tmp_path, capsys):
+    """``apsam study --scenario wind-farm-aggregated`` (the farm study): its turbine swept
+    by the rig at its terminal as a campaign would (amplitude chosen by the linearity check,
+    the default checks' per-point bars), assessed on the network with those bars, against
+    the whole's eigenvalues (independent: the kernel's Jacobian). Resolved (the minimum: an
+    unresolved answer checks nothing), stable as the eigenvalues say, the critical pole (the
+    turbine's real dq mode at f1, -2.10 1/s, f1 itself not in the plan) and the
+    sub-synchronous mode within the issue's 0.01 1/s and 0.2 rad/s (measured 7.8e-3 / 6e-14
+    and 4.8e-6 / 4.8e-7), each error within 3 of the pole's own stated uncertainty (the bars
+    say how far the pole can be trusted). A second run into the same directory is refused."""
+    import json
+
+    from apsam.app.cli import main
+
+    out = tmp_path / "farm"
+    assert main(["study", "--scenario", "wind-farm-aggregated", "--workers", "1", "--quiet",
+                 "--out", str(out)]) == 0
+    assert "wind-farm-aggregated   stable" in capsys.readouterr().out
+    (r,) = json.loads((out / "farm.json").read_text())
+    assert (out / "farm.txt").read_text().startswith("network")
+    assert r["source"] == "terminal sweeps (rig)"
+    assert r["resolved"] and r["verdict"] == "stable" and r["rhp_zeros"] == 0, r["warnings"]
+    assert r["eigen_rhp"] == 0
+    assert r["d_sigma"] <= SIGMA_TOL and r["d_omega"] <= OMEGA_TOL, r
+    assert r["d_sigma"] <= 3 * r["critical_pole"]["sigma_unc"], r["critical_pole"]
+    sub = r["subsynchronous"]
+    assert sub["within_tolerance"], sub
+    assert sub["d_sigma"] <= 3 * sub["pole"]["sigma_unc"], sub
+    assert main(["study", "--scenario", "wind-farm-aggregated", "--out", str(out)]) == 2
+    assert "holds a farm study" in capsys.readouterr().err

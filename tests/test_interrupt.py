@@ -299,6 +299,65 @@ def test_interrupt_while_the_pool_starts_leaves_no_worker(monkeypatch):
     assert all(p.exitcode is not None for p in procs)
 
 
+#: A Ctrl-C reaching a thread other than the main one while the pool forks (the main thread
+#: blocks SIGINT then, other threads do not), then the interrupt handling; prints the
+#: children of the process still alive afterwards.
+_CTRL_C_IN_ANOTHER_THREAD = """
+import os, signal, threading
+import multiprocessing.process as mpp
+signal.signal(signal.SIGINT, signal.default_int_handler)
+from sweep import executor
+
+go, sent = threading.Event(), threading.Event()
+def ctrl_c_here():  # started before the pool, so with SIGINT unblocked
+    go.wait()
+    signal.pthread_kill(threading.get_ident(), signal.SIGINT)  # C handler runs in this thread
+    sent.set()
+threading.Thread(target=ctrl_c_here, daemon=True).start()
+
+real_start = mpp.BaseProcess.start
+def start_then_ctrl_c(self):
+    real_start(self)  # the worker forked, not yet in the pool's table
+    if not go.is_set():
+        go.set()
+        sent.wait()  # Python code: the main thread's next check of the signal flag
+mpp.BaseProcess.start = start_then_ctrl_c
+try:
+    executor.local_pool(2)
+    raised = False
+except KeyboardInterrupt:
+    raised = True
+executor.abandon_pool()
+me = str(os.getpid())
+left = []
+for d in filter(str.isdigit, os.listdir("/proc")):
+    try:
+        with open(f"/proc/{d}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):  # ended meanwhile
+        continue
+    if fields[1] == me:
+        left.append(d + ":" + fields[0])
+print(raised, " ".join(left) or "-", flush=True)
+os._exit(0)  # a worker left behind would keep the exit handlers' join waiting
+"""
+
+
+def test_ctrl_c_in_another_thread_while_the_pool_forks_leaves_no_worker():
+    """The Ctrl-C that left a worker behind on CI (once in 20 interrupts of ``apsam
+    study``): delivered to another thread while the pool forks, it raised in the main thread
+    between a worker's fork and its entry in the pool's table, so the interrupt handling
+    never killed it. Now it is held until the pool is whole: the KeyboardInterrupt still
+    comes, and no child of the process is left (alive or zombie)."""
+    if not sys.platform.startswith("linux"):
+        pytest.skip("reads /proc")
+    out = subprocess.run([sys.executable, "-c", _CTRL_C_IN_ANOTHER_THREAD],
+                         capture_output=True, text=True, timeout=120,
+                         preexec_fn=_ctrl_c_as_in_a_shell)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["True", "-"], out.stdout
+
+
 def test_workers_die_with_their_parent(tmp_path):
     """A parent that dies without killing its pool (here os._exit) takes its workers with it
     (Linux: the parent-death signal)."""

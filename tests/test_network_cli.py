@@ -371,3 +371,34 @@ def test_ztool_network_scan_through_the_command(tmp_path):
     for key in ("real", "imag"):
         assert abs(res["critical_pole"][key] - ref["critical_pole"][key]) <= 1e-6
     assert res["network_scan"]["max_rel_difference_to_description"] <= 1e-9
+
+
+def test_per_point_noise_model_takes_each_scans_bars(tmp_path):
+    """``--noise-model per-point``: scans carrying per-point errors (``u11..u22``) are
+    assessed with them. The case: the two devices at +0.3 and -0.3 1/s with noise whose level
+    differs 100-fold across the band (1e-2 relative beyond 400 Hz, 1e-4 below), the bars
+    the true levels: resolved and right, the pole within the acceptance tolerance, the model
+    reported as per-point; scans without bars fall back to the estimated level (reported
+    so)."""
+    rng = np.random.default_rng(11)
+    for sigma, m, devs, zeros in _two_device_cases():
+        args, f = _write_case(tmp_path, m, devs)
+        level = np.where(np.abs(f) > 400.0, 1e-2, 1e-4)
+        u = np.broadcast_to(level[:, None, None], (f.size, 2, 2)).copy()
+        for a in args[3::2]:
+            path = Path(a.split("=", 1)[1])
+            r = read_response(path)
+            eps = (rng.normal(size=r.matrix.shape) + 1j * rng.normal(size=r.matrix.shape))
+            noisy = r.matrix * (1 + u * eps / np.sqrt(2))
+            write_response(r.replace(matrix=noisy, uncertainty=u), path, overwrite=True)
+        rc, out, err = _run(["assess-network", *args, "--noise-model", "per-point", "--json"])
+        assert rc == 0, err
+        res = json.loads(out)
+        assert res["noise"]["model"] == "per-point"
+        assert res["resolved"], res["warnings"]
+        assert res["rhp_zeros"] == (2 if sigma > 0 else 0)
+        _check_pole(res["critical_pole"], zeros[0])
+    args, _ = _write_case(tmp_path, m, devs)  # exact scans, no bars
+    rc, out, err = _run(["assess-network", *args, "--noise-model", "per-point", "--json"])
+    assert rc == 0, err
+    assert json.loads(out)["noise"]["model"] == "estimated"

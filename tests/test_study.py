@@ -150,3 +150,22 @@ def test_emt_study_cli_with_truth(tmp_path, capsys):
     # a finished study is not overwritten
     assert main(["study", "--scenario", "paper-sim", "--grid-param", "rsc.kp=0.15",
                  "--out", str(out), "--quiet"]) == 2
+
+
+@pytest.mark.parametrize("axis, says", [
+    ("rsc.kpp=0.1,0.2", "--grid-param rsc.kpp=0.1: unknown parameter 'rsc.kpp'"),
+    ("rsc.kp_d=0.1,-0.2", "--grid-param rsc.kp_d=-0.2: rsc.kp_d must be >= 0"),
+])
+def test_a_grid_value_the_scenario_refuses_is_refused_before_any_point(tmp_path, capsys, axis,
+                                                                        says):
+    """A grid key the scenario has not, or a value out of its range: exit 2 with one line
+    naming the option and the value, before any point runs (each point would fail alike
+    after its own start-up) and before the output directory is made."""
+    from apsam.app.cli import main
+
+    out = tmp_path / "study"
+    assert main(["study", "--scenario", "paper-sim", "--grid-param", axis, "--out", str(out),
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"apsam study: error: {says}"), err
+    assert not out.exists()

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 
 import numpy as np
 
@@ -106,18 +107,32 @@ def exact_device_scans(fp, op, freq_hz) -> list[FrequencyResponse]:
             for k, u in enumerate(fp.units)]
 
 
-def measured_device_scans(fp, op, plan="seed", *, workers: int = 1) -> list[FrequencyResponse]:
+def measured_device_scans(fp, op, plan="seed", *, workers: int = 1,
+                          amplitude="auto") -> list[FrequencyResponse]:
     """Every entry swept alone at its terminal by the rig (:func:`sweep.run_sweep` on the
-    scenario of :func:`emt.farm.terminal.device_at_terminal`, its own defaults), rotated
-    to the network's frame (:func:`emt.farm.terminal.msd_to_network_frame`; the rotation is
-    a phase: the per-entry relative uncertainty is kept)."""
+    scenario of :func:`emt.farm.terminal.device_at_terminal`, its default checks behind the
+    per-point bars), rotated to the network's frame
+    (:func:`emt.farm.terminal.msd_to_network_frame`; the rotation is a phase: the per-entry
+    relative uncertainty is kept).
+
+    ``amplitude``: ``"auto"`` (default) lets the linearity check choose each run's amplitude
+    (:mod:`sweep.amplitude`). Why: at the fixed 0.01 pu the turbines' response at 34/66 Hz
+    is third-order nonlinear to 3.7e-3 of ||Y|| (2.3e-4 at a quarter of the amplitude), and
+    the fits then found near-axis resonances that are not the device's (47.3-52.7 Hz,
+    -0.004 to -0.03 1/s; its terminal model's poles are all left of -1 1/s): the farm was
+    unresolved. A number: that fixed amplitude, pu."""
     from emt.farm.terminal import device_at_terminal, msd_to_network_frame
     from sweep import run_sweep, scenario_rig
 
     out = []
     for k in range(len(fp.units)):
         dev = device_at_terminal(fp, op, k)
-        r = run_sweep(scenario_rig(dev.scenario), plan, workers=workers, quiet=True)
+        with warnings.catch_warnings():
+            # runs left above the linearity target are listed in the scan's meta and
+            # carried by its bars (the assessment reads them)
+            warnings.simplefilter("ignore")
+            r = run_sweep(scenario_rig(dev.scenario), plan, workers=workers, quiet=True,
+                          amplitude=amplitude)
         if r.meta.get("failed"):
             raise InputError(f"device {dev.name!r}: {len(r.meta['failed'])} runs of its "
                              "terminal sweep failed")
@@ -230,7 +245,11 @@ def farm_assessment(scenario, *, plan=None, workers: int = 1, exact: bool = Fals
     exact : bool
         Use the exact linearised admittances instead of sweeps (a reference; no rig).
     noise_rel : float, optional
-        Declared relative noise of every scan (None: estimated, as from a campaign).
+        Declared relative noise of every scan. None: the sweeps' own per-point bars
+        (``assess_network(use_uncertainty=True)``; measured: with one level estimated per
+        scan, 1.2e-7 to 2.6e-7, no device fit reaches it against the rig's smooth errors of
+        1e-5 to 1e-4 and the farm stays unresolved; with the bars every fit does and it is
+        decided); for exact scans, estimated.
 
     Returns
     -------
@@ -261,7 +280,7 @@ def farm_assessment(scenario, *, plan=None, workers: int = 1, exact: bool = Fals
     else:
         scans = measured_device_scans(fp, op, plan, workers=workers)
     anet = assessment_network(fp)
-    a = assess_network(scans, anet, noise_rel=noise_rel)
+    a = assess_network(scans, anet, noise_rel=noise_rel, use_uncertainty=not exact)
     cpu = time.process_time() - t0
     t1 = time.process_time()
     e = eigen(fp, op.x0, op.pdev)

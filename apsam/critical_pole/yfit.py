@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 
 from ..results import Crossing
-from .local_fit import FitSpec, GridData, LocalModel, complex_derivative, fit_local_model
+from .local_fit import FitSpec, GridData, LocalModel, fit_local_model
 from .seed import TWO_PI, local_minima, sign_change_intervals
 
 
@@ -52,10 +52,17 @@ def newton_root(model: LocalModel, s0: complex, *, max_iter: int = 60,
     centre. Returns ``(root, converged)``.
     """
     max_dist = 3.0 * model.h if max_dist is None else max_dist
+    eps = 1e-6 * model.h  # the central difference of :func:`complex_derivative`
+
+    def value_and_slope(z: complex) -> tuple[complex, complex]:
+        # D and dD/ds at z from one evaluation of three points: a trial point accepted by
+        # the line search brings the slope of the next step with it (one call per step)
+        v = model.regular(np.array([z, z + eps, z - eps]))
+        return complex(v[0]), complex((v[1] - v[2]) / (2 * eps))
+
     s = complex(s0)
-    val = complex(model.regular(s)[0])
+    val, deriv = value_and_slope(s)
     for _ in range(max_iter):
-        deriv = complex_derivative(model.regular, s, model.h)
         if deriv == 0 or not np.isfinite(deriv):
             return s, False
         step = val / deriv
@@ -67,7 +74,7 @@ def newton_root(model: LocalModel, s0: complex, *, max_iter: int = 60,
             step *= 0.2 * model.h / abs(step)
         for _ in range(30):
             trial = s - step
-            trial_val = complex(model.regular(trial)[0])
+            trial_val, trial_deriv = value_and_slope(trial)
             if np.isfinite(trial_val) and abs(trial_val) < abs(val):
                 break
             step *= 0.5
@@ -75,7 +82,7 @@ def newton_root(model: LocalModel, s0: complex, *, max_iter: int = 60,
             # |D| cannot decrease any more: at a zero if only rounding is left (1e-7 h
             # is far below any fit error), stuck otherwise
             return s, newton <= 1e-7 * model.h
-        s, val = trial, trial_val
+        s, val, deriv = trial, trial_val, trial_deriv
         if abs(s - model.s_c) > max_dist:
             return s, False
         if val == 0:

@@ -23,7 +23,7 @@ from ..determinant import axis_pole_factor
 from ..errors import InputError
 from ..model.realisation import FAR_FACTOR
 from ..model.route import ModelZero
-from ..noise import estimate_noise_rel
+from ..noise import estimate_noise_rel, per_point_summary, reference_level, uncertainty_at
 from ..response import FREQ_ATOL_HZ, FrequencyResponse
 from . import realisation as rl
 from .description import AssessmentNetwork
@@ -40,7 +40,8 @@ TWO_PI = 2.0 * np.pi
 class NetworkData:
     """The samples assessed: ``freq_hz`` (Hz), each port's admittance ``y`` (one unit, S),
     ``z`` (``Z_net``, ohm), the axis poles (Hz) and their ``alphas`` (rad/s), ``factor``,
-    ``d_raw`` and ``d = d_raw factor``, ``notes``."""
+    ``d_raw`` and ``d = d_raw factor``, ``notes``; ``u`` each scan's per-point errors
+    (``(n, 2, 2)`` or None)."""
 
     freq_hz: np.ndarray
     y: list[np.ndarray]
@@ -51,6 +52,7 @@ class NetworkData:
     d_raw: np.ndarray
     d: np.ndarray
     notes: list[str]
+    u: tuple = ()
 
 
 def _ordered(devices, net: AssessmentNetwork) -> list[FrequencyResponse]:
@@ -112,12 +114,26 @@ def prepare_network(devices, net: AssessmentNetwork, complete_mirror="auto") -> 
     if f.size < MIN_POINTS:
         raise InputError(f"the device scans have {f.size} usable samples; at least "
                          f"{MIN_POINTS} are needed")
-    y_list = [y.matrix[keep] for y in ys]
     z = net.impedance(f)
+    finite = np.isfinite(z).all(axis=(1, 2))
+    if not finite.all():
+        # a sample where Z_net is singular though the network's modes list no axis pole
+        # there (seen: wind-farm-aggregated with its series C bypassed, at 0 and 100 Hz):
+        # dropped all the same, never assessed as a number
+        notes.append("dropped the samples at " + ", ".join(f"{v:g} Hz" for v in f[~finite])
+                     + ", where Z_net is not finite")
+        keep[np.flatnonzero(keep)[~finite]] = False
+        f, z = f[finite], z[finite]
+        if f.size < MIN_POINTS:
+            raise InputError(f"the device scans have {f.size} usable samples; at least "
+                             f"{MIN_POINTS} are needed")
+    y_list = [y.matrix[keep] for y in ys]
+    u_list = tuple(None if y.uncertainty is None else y.uncertainty[keep] for y in ys)
     d_raw = network_determinant(z, y_list, net.counts)
     alphas = axis_pole_alphas(f, poles) if poles else ()
     factor = axis_pole_factor(f, poles, alphas) if poles else np.ones(f.size, dtype=complex)
-    return NetworkData(f, y_list, z, poles, alphas, factor, d_raw, d_raw * factor, notes)
+    return NetworkData(f, y_list, z, poles, alphas, factor, d_raw, d_raw * factor, notes,
+                       u_list)
 
 
 def _model_det(net, models, counts, s) -> np.ndarray:
@@ -139,7 +155,9 @@ def model_zeros(data: NetworkData, net: AssessmentNetwork, fits: list[DeviceMode
     """The zeros of D from the closed loop of the fits (rightmost first), each with its
     one-sigma uncertainty: the spread to the companions' closed loop, and D's noise at the
     zero's frequency over ``|D'(z)|`` (``levels``: each scan's relative level, the larger of
-    its noise and its fit's residual), combined as :mod:`apsam.model.route` does."""
+    its noise and its fit's residual; or, for a scan with per-point errors, ``(u, inflate)``:
+    its errors at the zero's frequency times the fit residual over its level where above 1),
+    combined as :mod:`apsam.model.route` does."""
     f, f1 = data.freq_hz, net.f1_hz
     far = FAR_FACTOR * max(abs(f[0] - f1), abs(f[-1] - f1)) * TWO_PI
     hidden = rl.hidden_modes(net)
@@ -157,8 +175,10 @@ def model_zeros(data: NetworkData, net: AssessmentNetwork, fits: list[DeviceMode
         partner = _partner(zeros, other, i)
         dz = 0j if partner is None else partner - z
         axis = np.array([1j * z.imag])
+        at = [lv if np.isscalar(lv) else uncertainty_at(f, lv[0], z.imag / TWO_PI) * lv[1]
+              for lv in levels]
         std = network_noise_std(net.impedance_msd_at(axis), [m.transfer(axis) for m in models],
-                                net.counts, levels)[0]
+                                net.counts, at)[0]
         h = 1e-6 * max(abs(z), 1.0)
         dd = (_model_det(net, models, net.counts, z + h)[0]
               - _model_det(net, models, net.counts, z - h)[0]) / (2 * h)
@@ -209,7 +229,8 @@ class NetworkAssessment:
 
 
 def assess_network(devices, network: AssessmentNetwork, *, noise_rel: float | None = None,
-                   complete_mirror="auto") -> NetworkAssessment:
+                   complete_mirror="auto", use_uncertainty: bool = False,
+                   fits=None) -> NetworkAssessment:
     """Assess the stability of device scans on a network (module docstring).
 
     Parameters
@@ -224,6 +245,15 @@ def assess_network(devices, network: AssessmentNetwork, *, noise_rel: float | No
         (:func:`apsam.noise.estimate_noise_rel`).
     complete_mirror : {"auto", True, False}
         As :func:`apsam.assess.assess`.
+    use_uncertainty : bool
+        With ``noise_rel`` None and every scan carrying per-point errors (a sweep's bars,
+        ``FrequencyResponse.uncertainty``): each scan's own errors in place of one estimated
+        level (fit weights and targets, D's noise per sample, the zeros' noise terms), as
+        :func:`apsam.assess.assess`'s ``use_uncertainty``; the estimates are reported
+        beside them (``extra["noise"]``).
+    fits : sequence of DeviceModel, optional
+        The device models of an earlier assessment of the same scans (``.fits``), reused:
+        the devices are fixed while the network changes (:mod:`.margin`); default: fitted.
 
     Returns
     -------
@@ -231,7 +261,20 @@ def assess_network(devices, network: AssessmentNetwork, *, noise_rel: float | No
     """
     check_noise_and_mirror(noise_rel, complete_mirror)
     with threadpool_limits(limits=1, user_api="blas"):
-        return _assess(devices, network, noise_rel, complete_mirror)
+        return _assess(devices, network, noise_rel, complete_mirror, use_uncertainty, fits)
+
+
+def _noise_report(data: NetworkData, noise_rel, estimated: list[float], per_point: bool
+                  ) -> dict:
+    """``extra["noise"]``: the noise model used (``"per-point"``, ``"estimated"``,
+    ``"declared"``), the estimates beside it and, per scan with per-point errors, their
+    median and largest (as the single port's ``extra["noise"]``)."""
+    out = {"model": "per-point" if per_point else (
+        "estimated" if noise_rel is None else "declared"), "estimated_rel": estimated}
+    with_u = [u for u in data.u if u is not None]
+    if with_u:
+        out["per_point"] = [None if u is None else per_point_summary(u) for u in data.u]
+    return out
 
 
 def _model_d_hz(data: NetworkData, net: AssessmentNetwork, fits):
@@ -282,22 +325,35 @@ def _path(data: NetworkData, net: AssessmentNetwork, d_std: np.ndarray, fits):
     return path, note
 
 
-def _assess(devices, net, noise_rel, complete_mirror) -> NetworkAssessment:
+def _assess(devices, net, noise_rel, complete_mirror, use_uncertainty=False, fitted=None
+            ) -> NetworkAssessment:
     data = prepare_network(devices, net, complete_mirror)
     f = data.freq_hz
-    if noise_rel is None:
-        est = [estimate_noise_rel(f, y) for y in data.y]
-        noise = [float(v) if np.isfinite(v) else 0.0 for v in est]
+    est = [estimate_noise_rel(f, y) for y in data.y] if noise_rel is None else []
+    estimated = [float(v) if np.isfinite(v) else 0.0 for v in est]
+    per_point = (use_uncertainty and noise_rel is None and bool(data.u)
+                 and all(u is not None for u in data.u))
+    if per_point:
+        noise = [reference_level(y, u) for y, u in zip(data.y, data.u, strict=True)]
+        d_levels = list(data.u)
     else:
-        noise = [float(noise_rel)] * len(data.y)
-    d_std = network_noise_std(data.z, data.y, net.counts, noise) * np.abs(data.factor)
+        noise = estimated if noise_rel is None else [float(noise_rel)] * len(data.y)
+        d_levels = noise
+    d_std = network_noise_std(data.z, data.y, net.counts, d_levels) * np.abs(data.factor)
     fits: list[DeviceModel] = []
     zeros, why = None, ""
     try:
         with np.errstate(all="ignore"):
-            fits = [fit_device_model(f, y, net.f1_hz, lv) for y, lv in zip(data.y, noise,
-                                                                           strict=True)]
-            levels = [max(lv, m.fit_residual) for lv, m in zip(noise, fits, strict=True)]
+            fits = list(fitted) if fitted is not None else [
+                fit_device_model(f, y, net.f1_hz, lv, uncertainty=u if per_point else None)
+                for y, lv, u in zip(data.y, noise, data.u or [None] * len(data.y), strict=True)]
+            if len(fits) != len(data.y):
+                raise InputError(f"{len(fits)} device models for {len(data.y)} ports")
+            if per_point:
+                levels = [(u, max(1.0, m.fit_residual / lv) if lv > 0 else 1.0)
+                          for u, lv, m in zip(data.u, noise, fits, strict=True)]
+            else:
+                levels = [max(lv, m.fit_residual) for lv, m in zip(noise, fits, strict=True)]
             zeros = model_zeros(data, net, fits, levels)
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         why = f"the model route failed ({exc})"
@@ -322,6 +378,7 @@ def _assess(devices, net, noise_rel, complete_mirror) -> NetworkAssessment:
         shares = {p.name: float(v) for p, v in zip(net.ports, vals, strict=True)}
     extra = {"network": net.describe(), "f1_hz": net.f1_hz, "axis_poles_hz": list(data.poles),
              "noise_rel": noise, "ports": [p.name for p in net.ports],
+             "noise": _noise_report(data, noise_rel, estimated, per_point),
              "counts": list(net.counts), "crossings": path.crossings,
              "end_degree": int(path.wind.degree),
              "zeros_in_band": [] if zeros is None else [

@@ -60,7 +60,8 @@ def network_determinant(z_net: np.ndarray, admittances, counts) -> np.ndarray:
 def network_noise_std(z_net: np.ndarray, admittances, counts, levels=None) -> np.ndarray:
     """Standard deviation of D for relative noise ``levels[i]`` (default 1) on every entry
     of port ``i``'s admittance (first order, independent circular noise per entry of each
-    scan), ``(n,)``.
+    scan), ``(n,)``; a port's level is one number or per sample and entry, ``(n, 2, 2)``
+    (a scan's per-point errors).
 
     ``dD = tr(adj(F) Z dY)``, ``F = I + Z Y``; with ``dY_i = count_i Y_i * eps`` per entry,
     ``std(D) = sqrt(sum over the device blocks |G_jk Y_jk|^2)``, ``G = (adj(F) Z)^T``
@@ -82,9 +83,10 @@ def network_noise_std(z_net: np.ndarray, admittances, counts, levels=None) -> np
         @ np.conj(np.swapaxes(u, 1, 2))
     g = np.swapaxes(adj @ z, 1, 2)
     total = np.zeros(z.shape[0])
-    levels = np.ones(m // 2) if levels is None else np.asarray(levels, dtype=float)
+    levels = [1.0] * (m // 2) if levels is None else list(levels)
     for k in range(m // 2):
         blk = slice(2 * k, 2 * k + 2)
-        total += levels[k] ** 2 * np.sum(np.abs(g[:, blk, blk] * y[:, blk, blk]) ** 2,
-                                         axis=(1, 2))
+        # a port's level: one number, or per sample and entry (n, 2, 2) (per-point errors)
+        lv = np.asarray(levels[k], dtype=float)
+        total += np.sum(np.abs(g[:, blk, blk] * y[:, blk, blk] * lv) ** 2, axis=(1, 2))
     return np.sqrt(total)

@@ -19,6 +19,8 @@ from ..model.order import RESIDUAL_FLOOR
 from ..model.realisation import constant_term, msd_model, negligible_direction
 from ..model.vector_fit import StateSpace
 from ..msd import msd_to_dq
+from ..noise import fit_weights
+from ..response import sample_level
 
 TWO_PI = 2.0 * np.pi
 
@@ -51,7 +53,7 @@ def _distinct(values: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
 
 
 def fit_device_model(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
-                     noise_rel: float) -> DeviceModel:
+                     noise_rel: float, uncertainty: np.ndarray | None = None) -> DeviceModel:
     """The global model of one scan (module docstring).
 
     Parameters
@@ -63,13 +65,23 @@ def fit_device_model(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
     f1_hz : float
         Fundamental, Hz.
     noise_rel : float
-        The scan's relative noise level (:mod:`apsam.noise`), the order's target.
+        The scan's relative noise level (:mod:`apsam.noise`), the order's target; with
+        ``uncertainty``, its reference level (:func:`apsam.noise.reference_level`).
+    uncertainty : ndarray, shape (n, 2, 2), optional
+        Per-point relative errors of ``y_msd``: the fit weighted by them and the residue
+        directions below them dropped sample by sample, as the single port's model route
+        (:func:`apsam.model.route.model_route`).
     """
     f = np.asarray(freq_hz, dtype=float)
-    (best, companion, converged), improper, _ = device_fit(f, y_msd, f1_hz, noise_rel)
+    weight = rho = None
+    if uncertainty is not None:
+        weight = fit_weights(y_msd, uncertainty, noise_rel)
+        rho = sample_level(y_msd, uncertainty)
+    (best, companion, converged), improper, _ = device_fit(f, y_msd, f1_hz, noise_rel,
+                                                           weight=weight)
     s_dq = 1j * TWO_PI * (f - f1_hz)
     h_dq = msd_to_dq(np.asarray(y_msd, dtype=complex))
-    level = max(noise_rel, RESIDUAL_FLOOR)
+    level = max(noise_rel, RESIDUAL_FLOOR) if rho is None else np.maximum(rho, RESIDUAL_FLOOR)
     negligible = negligible_direction(s_dq, h_dq, level)
     constant = constant_term(s_dq, h_dq, level)
     dev = msd_model(best, f1_hz, negligible, constant)

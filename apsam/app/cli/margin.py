@@ -8,6 +8,12 @@
                  [--points N] [--max-points N] [--full-assess]
                  [--json] [--plot DIR [--force]]
 
+On a network: ``apsam margin --network NET.toml --device NAME=FILE [--device ...]
+--vary k=LO:HI | count=LO:HI | PORT.count=LO:HI [--points N] [--noise REL]
+[--noise-model per-point] [--json]``: the compensation level of the network's
+series-compensated branch, or the units online of a port, with the devices fixed as scanned
+(:mod:`apsam.network.margin`); the same JSON.
+
 ``NAME`` is ``r`` (ohm), ``l`` (H), ``c`` (F) of the series grid, ``k`` (compensation level,
 ``X_C = k X_L`` at f1, the published screening's definition), ``scr`` (short-circuit ratio
 at the grid's X/R; needs ``--s-base`` and ``--v-base``, or a scenario's ratings), or with
@@ -92,6 +98,14 @@ def register(subparsers):
     p.add_argument("--full-assess", action="store_true",
                    help="count RHP zeros with the full assessment at every value (slower) "
                    "instead of the winding of D")
+    n = p.add_argument_group("a network (instead of DATA and a grid)")
+    n.add_argument("--network", metavar="NET.toml", default=None,
+                   help="the network description (apsam assess-network's); --vary k "
+                   "(compensation of its series-compensated branch), count or PORT.count "
+                   "(default: none, a single port)")
+    n.add_argument("--device", action="append", default=[], metavar="NAME=FILE",
+                   help="with --network: one unit's scan of [[port]] NAME (repeat per port; "
+                   "default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="DIR",
                    help="write the figures (PNG and SVG) into DIR (default: no figures)")
@@ -328,6 +342,52 @@ def summary_lines(res, *, data: str, grid: str, timing: dict) -> list[str]:
 
 
 # -- the command -------------------------------------------------------------------------
+def _run_network(args, name, lo, hi, t_cpu, t_wall) -> int:
+    """``apsam margin --network``: the devices' scans on the network, one network parameter
+    varied (:func:`apsam.network.margin.network_margin`)."""
+    from apsam.formats.native import read_response
+    from apsam.network import load_network
+    from apsam.network.files import in_network_frame
+    from apsam.network.margin import DEFAULT_POINTS, network_margin
+
+    from .network import _device_files
+
+    if args.network is None:
+        raise InputError("--device belongs to --network (one unit's scan per [[port]])")
+    for flag in ("data", "r", "l", "c", "grid", "scenario", "plot"):
+        if getattr(args, flag, None) is not None:
+            raise InputError(f"--network takes no {'DATA' if flag == 'data' else '--' + flag}"
+                             " (the grid is the network, the devices its --device scans)")
+    net = load_network(args.network)
+    files = _device_files(args.device, [q.name for q in net.ports])
+    devices, notes = {}, []
+    for port, file in files.items():
+        dev, note = in_network_frame(read_response(file), port)
+        devices[port] = dev
+        if note:
+            notes.append(note)
+    points = DEFAULT_POINTS if args.points is None else args.points
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = network_margin(devices, net, name, lo, hi, points=points, noise_rel=args.noise,
+                             use_uncertainty=args.noise_model == "per-point")
+    if notes:
+        import dataclasses
+
+        res = dataclasses.replace(res, warnings=tuple(notes) + tuple(res.warnings))
+    timing = {"cpu_s": time.process_time() - t_cpu, "wall_s": time.perf_counter() - t_wall}
+    data_text = ", ".join(f"{k}={v}" for k, v in files.items())
+    grid_text = f"network {net.name!r} ({args.network})"
+    if args.json:
+        out = res.to_json()
+        out.update({"data": data_text, "grid": grid_text, "network_file": str(args.network),
+                    "counter": "assess", "timing": timing})
+        print(json.dumps(jsonable(out), allow_nan=False))
+    else:
+        print("\n".join(summary_lines(res, data=data_text, grid=grid_text, timing=timing)))
+    return 0
+
+
 def run(args) -> int:
     """Run ``apsam margin``; exit status 0 with or without a boundary."""
     import dataclasses
@@ -337,6 +397,8 @@ def run(args) -> int:
     t_cpu, t_wall = time.process_time(), time.perf_counter()
     name, lo, hi = parse_vary(args.vary)
     _check_numbers(args)
+    if args.network is not None or args.device:
+        return _run_network(args, name, lo, hi, t_cpu, t_wall)
     if args.plot is not None:
         from apsam.plots.margin import figure_paths
 

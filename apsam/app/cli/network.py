@@ -47,6 +47,10 @@ def register(subparsers) -> argparse.ArgumentParser:
                    "samples (default: the TOML's)")
     p.add_argument("--noise", type=float, default=None, metavar="REL",
                    help="declared relative noise of every scan (default: estimated per scan)")
+    p.add_argument("--noise-model", choices=("estimated", "per-point"), default="estimated",
+                   help="without --noise: each scan's one level estimated from its data "
+                   "(default) or its per-point uncertainty columns u11..u22 (an apsam sweep "
+                   "writes them), used when every scan has them")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
     return p
@@ -95,7 +99,8 @@ def run(args) -> int:
         net, devices, scan_notes, scan_json = measured_network(
             net, read_multiport(args.network_scan, f1_hz=net.f1_hz), devices)
         notes += scan_notes
-    result = assess_network(devices, net, noise_rel=args.noise)
+    result = assess_network(devices, net, noise_rel=args.noise,
+                            use_uncertainty=args.noise_model == "per-point")
     out = result.to_json()
     out["warnings"] = notes + out["warnings"]
     out["devices"] = {k: str(v) for k, v in files.items()}

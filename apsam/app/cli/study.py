@@ -6,6 +6,14 @@
 [--executor local|dask --scheduler ADDRESS] [--workers N] [--resume | --force] [--quiet]
 --out DIR``
 
+``apsam study --scenario NETWORK [--aggregated NETWORK] [--workers N] [--force] [--json]
+--out DIR`` (a network scenario, no ``--grid-param``, no ``--device``): the farm study, the
+network assessed from every device's own terminal sweep and the network (the rig's
+amplitude design and per-point bars, :func:`apsam.app.farm_assessment.farm_assessment`),
+beside the whole's eigenvalues; with ``--aggregated`` the same for the farm as fewer,
+scaled units, detailed vs aggregated. Writes ``DIR/farm.json`` and ``DIR/farm.txt`` (the
+table, also printed).
+
 For each point of the cartesian product of the ``--grid-param`` axes: an adaptive sweep
 (``apsam sweep --adaptive``), an APSAM assessment on the scenario's grid and, with
 ``--truth``, the linearised closed-loop eigenvalue. On a network scenario (``--device
@@ -22,6 +30,7 @@ results), 2 bad input, 130 interrupted (``DIR/study.partial.jsonl`` stays valid 
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -51,11 +60,16 @@ def register(subparsers) -> None:
     add_device_option(p, "terminal sweep each point makes, assessed on the network seen "
                       "from that terminal")
     p.add_argument("--grid-param", action="append", default=[], metavar="K=SPEC",
-                   dest="grid_params", required=True,
+                   dest="grid_params",
                    help="grid axis: group.field=a:b:step or group.field=v1,v2,... "
                    "(repeatable; the grid is their cartesian product); on a network "
                    "scenario device.NAME.count, device.NAME.GROUP.FIELD, bus.NAME.FIELD, "
-                   "branch.FROM:TO.FIELD")
+                   "branch.FROM:TO.FIELD (without it, on a network scenario: the farm "
+                   "study)")
+    p.add_argument("--aggregated", default=None, metavar="NETWORK",
+                   help="farm study: also the same farm as fewer, scaled units (a network "
+                   "scenario, e.g. wind-farm-aggregated), detailed vs aggregated (default: "
+                   "none)")
     p.add_argument("--tol-sigma", type=float, default=DEFAULT_TOL_SIGMA, metavar="1/s",
                    help=f"adaptive sweep tolerance on sigma (default {DEFAULT_TOL_SIGMA})")
     p.add_argument("--tol-omega", type=float, default=DEFAULT_TOL_OMEGA, metavar="rad/s",
@@ -84,6 +98,14 @@ def run(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: not a directory")
+    if not args.grid_params:
+        if is_network(args) and not args.device:
+            return run_farm(args, out)
+        raise InputError("--grid-param is required (without it: the farm study, on a "
+                         "network scenario without --device)")
+    if args.aggregated:
+        raise InputError("--aggregated belongs to the farm study (a network scenario "
+                         "without --grid-param and --device)")
     check_executor(args)
     if not (args.tol_sigma > 0 and args.tol_omega > 0):
         raise InputError("--tol-sigma and --tol-omega must be > 0")
@@ -103,9 +125,7 @@ def run(args) -> int:
         # only a network study's settings name a device (a device's study's stay as they were)
         sweep_settings = {"device": args.device}
     else:
-        import emt
-
-        kind = emt.load_scenario(args.scenario, list(args.overrides)).kind
+        kind = _check_device_study(str(args.scenario), args.overrides, axes)
     note_first_compile("study", kind, ["device"])
     records = run_study(args.scenario, axes, out, overrides=tuple(args.overrides),
                         tol_sigma=args.tol_sigma, tol_omega=args.tol_omega,
@@ -130,6 +150,67 @@ def run(args) -> int:
                     f"(of {s['resolved_with_truth'] + s['unresolved_with_truth']})")
         print(msg, file=sys.stderr)
     return 1 if s["failed"] else 0
+
+
+def _check_device_study(scenario: str, overrides, axes) -> str:
+    """Refuse, before any point runs (one line, :class:`InputError`), a base override or a
+    grid value the scenario does not take (a name it has not, a value out of its range):
+    otherwise every point would fail alike, each after its own start-up. Returns the
+    scenario's kind."""
+    import emt
+
+    kind = emt.load_scenario(scenario, list(overrides)).kind
+    for key, values in axes:
+        for v in values:
+            try:
+                emt.load_scenario(scenario, [*overrides, f"{key}={v}"])
+            except emt.InputError as exc:
+                raise InputError(f"--grid-param {key}={v}: {exc}") from None
+    return kind
+
+
+#: The farm study's files in ``--out``.
+FARM_FILES = ("farm.json", "farm.txt")
+
+
+def run_farm(args, out: Path) -> int:
+    """The farm study (module docstring): every network of ``--scenario`` and
+    ``--aggregated`` assessed from its devices' terminal sweeps, against its eigenvalues."""
+    from emt.farm.description import is_network_file
+
+    from ..farm_assessment import farm_assessment, table
+
+    for flag in ("overrides", "truth", "resume", "max_points"):
+        if getattr(args, flag, None):
+            raise InputError(f"--{flag.replace('_', '-')}: not an option of the farm study "
+                             "(the eigenvalues are always beside it)")
+    if args.executor != "local":
+        raise InputError("the farm study runs its sweeps on local processes (--workers)")
+    names = [str(args.scenario)]
+    if args.aggregated:
+        if not is_network_file(str(args.aggregated)):
+            raise InputError(f"--aggregated {args.aggregated}: not a network scenario")
+        names.append(str(args.aggregated))
+    taken = [out / f for f in FARM_FILES if (out / f).exists()]
+    if taken and not args.force:
+        raise InputError(f"--out {out}: holds a farm study ({taken[0].name}); choose another "
+                         "directory or use --force to replace it")
+    workers = os.cpu_count() or 1 if args.workers is None else args.workers
+    if workers < 1:
+        raise InputError(f"--workers must be >= 1, got {workers}")
+    results = []
+    for name in names:
+        if not args.quiet:
+            print(f"apsam study: {name}: sweeping every device at its terminal, then the "
+                  "network assessment", file=sys.stderr, flush=True)
+        results.append(farm_assessment(name, workers=workers))
+    out.mkdir(parents=True, exist_ok=True)
+    text = table(results)
+    (out / "farm.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
+    (out / "farm.txt").write_text(text + "\n")
+    print(json.dumps({"out": str(out), "farms": results}, default=float) if args.json
+          else text)
+    return 0
 
 
 def _remove_study(out: Path) -> None:

@@ -89,8 +89,13 @@ def register(subparsers) -> None:
                    help="per-point error bars from the rig's own checks: default (all four, "
                    "repeats within +60 %% of the simulated seconds), cheap (no run added), "
                    "full, none, or a comma list of conditioning,windows,amplitude,step")
-    p.add_argument("--settle", type=float, default=None, metavar="S",
-                   help="settling time before the FFT window, s (default: the device's)")
+    p.add_argument("--settle", type=_settle, default=None, metavar="S|auto",
+                   help="settling time before the FFT window, s (default: the device's), or "
+                   "'auto': runs whose transient left (the windows check) exceeds "
+                   "--settle-target are measured again with the settling time its measured "
+                   "decay needs")
+    p.add_argument("--settle-target", type=float, default=1e-4, metavar="REL",
+                   help="--settle auto: transient left per point, relative (default 1e-4)")
     add_workers(p, workers_help="local processes (default: all cores)")
     add_executor(p)
     p.add_argument("--resume", action="store_true",
@@ -234,6 +239,17 @@ def _amplitude(text: str):
             from None
 
 
+def _settle(text: str):
+    """``--settle``: a number (s) or ``auto``."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither a number (s) nor 'auto'") \
+            from None
+
+
 def _checks(text: str):
     """``--checks``: a preset name or a comma list of check names (checked by the sweep)."""
     return text if "," not in text else tuple(c.strip() for c in text.split(",") if c.strip())
@@ -247,7 +263,7 @@ def _measure(args, rig, part: Path):
                   seed=args.seed or 0, mirror=not args.no_mirror,
                   multitone=not args.no_multitone, adaptive_step=not args.no_adaptive_step,
                   resume=args.resume, quiet=args.quiet, checks=_checks(args.checks),
-                  linear_target=args.linear_target)
+                  linear_target=args.linear_target, settle_target=args.settle_target)
     if not args.adaptive:
         return run_sweep(rig, _plan_from(args, rig.f1_hz), checkpoint=part, **common)
     from ..adaptive import DEFAULT_DF0_HZ, DEFAULT_TOL_OMEGA, DEFAULT_TOL_SIGMA, adaptive_sweep
