@@ -60,7 +60,7 @@ def _whole_sigma(net, k: float) -> float:
 
     br = net.branches[0]
     c = 1.0 / (k * W1 * W1 * br.l_h)
-    rows = (dataclasses.replace(br, c_series_f=c),) + tuple(net.branches[1:])
+    rows = (dataclasses.replace(br, c_series_f=c), *net.branches[1:])
     fp = pack_network(dataclasses.replace(net, branches=rows))
     op = operating_point(fp)
     return float(np.max(eigen(fp, op.x0, op.pdev).eigenvalues.real))
@@ -137,9 +137,9 @@ def test_cli_network_margin(tmp_path):
     ("r=0:1", "--vary r: with --network the parameter is k, count or PORT.count"),
 ])
 def test_cli_network_margin_bad_input_is_one_line_exit_2(tmp_path, vary, says):
-    rc, out, err = _run([*_cli_case(tmp_path), "--vary", vary])
+    rc, _, err = _run([*_cli_case(tmp_path), "--vary", vary])
     assert rc == 2 and err.count("\n") == 1 and says in err, err
-    rc, out, err = _run([*_cli_case(tmp_path), "--vary", "k=0:1", "--r", "1"])
+    rc, _, err = _run([*_cli_case(tmp_path), "--vary", "k=0:1", "--r", "1"])
     assert rc == 2 and "--network takes no --r" in err, err
     with pytest.raises(InputError, match="--points must be >= 3"):
         network_margin([], network_from_mapping(_mapping(2)), "k", 0, 1, points=2)
