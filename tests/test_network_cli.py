@@ -402,3 +402,30 @@ def test_per_point_noise_model_takes_each_scans_bars(tmp_path):
     rc, out, err = _run(["assess-network", *args, "--noise-model", "per-point", "--json"])
     assert rc == 0, err
     assert json.loads(out)["noise"]["model"] == "estimated"
+
+
+def test_convert_writes_a_ztool_multiport_scan_as_ours(tmp_path):
+    """``apsam convert`` on Z-tool's 4x4 (two AC ports): our multi-port CSV and NPZ in the
+    MSD, its ports and matrix those of ``read_multiport`` on the Z-tool file itself (the CSV
+    to 1e-15 relative: decimal text; the NPZ bit for bit), f1 from ``--f1``, else 50 Hz with a
+    warning; a MAT output or another frame is refused in one line."""
+    f = np.arange(1.0, 41.0, 1.0)
+    rng = np.random.default_rng(2)
+    y = rng.normal(size=(f.size, 4, 4)) + 1j * rng.normal(size=(f.size, 4, 4))
+    src = _write_ztool(tmp_path / "line.txt", ["a-1_d", "a-1_q", "b-2_d", "b-2_q"], f, y)
+    ref = read_multiport(src, f1_hz=F1)
+    rc, out, err = _run(["convert", src, tmp_path / "line.csv", "--f1", "50", "--json"])
+    assert rc == 0, err
+    summary = json.loads(out)
+    assert summary["ports"] == ["a-1", "b-2"] and summary["warnings"] == []
+    got = read_multiport(tmp_path / "line.csv")
+    assert got.ports == ref.ports and np.array_equal(got.freq_hz, ref.freq_hz)
+    assert np.max(np.abs(got.matrix - ref.matrix) / np.abs(ref.matrix)) <= 1e-15
+    rc, out, err = _run(["convert", src, tmp_path / "line.npz"])
+    assert rc == 0 and "warning: Z-tool's files do not record f1" in out, (out, err)
+    assert np.array_equal(read_multiport(tmp_path / "line.npz").matrix, ref.matrix)
+    for extra, says in ((["--to", "dq"], "--to dq: a multi-port scan is written in the MSD"),
+                        ([], "a multi-port scan (2 ports) is written as CSV or NPZ")):
+        target = tmp_path / ("x.csv" if extra else "x.mat")
+        rc, _, err = _run(["convert", src, target, *extra])
+        assert rc == 2 and says in err and err.count("\n") == 1, err
