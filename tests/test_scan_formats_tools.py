@@ -10,6 +10,7 @@ the code under test. The IMTB alpha-beta twin is built with the textbook relatio
 """
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -207,7 +208,8 @@ def write_ztool(path, names, f, matrices):
      r"a 4\u00d74 \(2-port\) admittance \(g1-1: d,q; MMC1-2: d,q\): apsam assess takes one "
      r"AC port"),
     (["Port1-2_d", "Port1-2_q", "Port2-1_d", "Port2-1_q"], r"a 4\u00d74 \(2-port\)"),
-    (["1DC-1_dc", "MMC1-1_d", "MMC1-1_q"], r"a 3\u00d73 \(2-port, with DC\) admittance"),
+    (["1DC-1_dc", "MMC1-1_d", "MMC1-1_q"],
+     r"a 3\u00d73 AC/DC admittance \(AC port MMC1-1, DC 1DC-1\): give --dc-terminal"),
     (["dc-dc", "dc-d", "dc-q", "d-dc", "d-d", "d-q", "q-dc", "q-d", "q-q"],
      r"a 3\u00d73 AC/DC admittance \(Z-tool's dc-dq conversion"),
     (["1DC-2_dc", "2DC-2_dc", "3DC-2_dc"], r"a 3\u00d73 \(3-port, with DC\)"),
@@ -248,13 +250,14 @@ def test_ztool_dq_leading_conversion_reads_as_dq(tmp_path, device):
 
 
 def test_ztool_multiport_on_the_command_line_is_one_line_exit_2(tmp_path, capsys):
+    """``apsam assess`` takes one AC port: a 4x4 is refused in one line (``apsam convert``
+    writes it as our multi-port file: tests/test_network_cli.py)."""
     f = np.arange(1.0, 6.0)
     p = write_ztool(tmp_path / "line.txt", ["a_d", "a_q", "b_d", "b_q"], f,
                     np.ones((f.size, 4, 4), dtype=complex))
-    code = main(["convert", str(p), str(tmp_path / "out.csv"), "--f1", "50"])
+    code = main(["assess", str(p), "--r", "0.1", "--l", "1e-3", "--f1", "50"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "a 4\u00d74 (2-port) admittance" in err and "\n" not in err
-    assert not (tmp_path / "out.csv").exists()
 
 
 # -- bench exports: title and units lines, workbooks ------------------------------------------
@@ -458,3 +461,90 @@ def test_legacy_xls_workbook_reads_like_its_text_twin():
     op1 = read_scan_file(DATA / "bench_two_sheets.xls", ScanOptions(sheet="OP1", **opts))
     # OP1 holds twice OP2's impedance (the generator's construction)
     assert np.max(np.abs(op1.matrix - 2 * xls.matrix)) / np.max(np.abs(op1.matrix)) < 1e-14
+
+
+# -- Z-tool's 3x3 AC/DC scans ----------------------------------------------------------------
+def _write_acdc(path, names, f, y3):
+    """A 3x3 scan in Z-tool's layout (np.savetxt of complex rows, tabs; its header names)."""
+    data = np.c_[np.asarray(f, dtype=complex), y3.reshape(len(f), 9)]
+    np.savetxt(path, data, delimiter="\t", header="f\t" + "\t".join(names), comments="")
+    return path
+
+
+def _terminated_by_solving(y3, ac, dc, r_ohm):
+    """The AC 2x2 with the DC side on ``r_ohm`` (None: open), from the 3x3 by solving the
+    port equations per frequency and unit AC voltage, not by a formula: unknowns
+    ``(i_d, i_q, i_dc, v_dc)``, equations ``i = Y v`` (3 rows) and ``v_dc + R i_dc = 0``
+    (open: ``i_dc = 0``)."""
+    out = np.empty((y3.shape[0], 2, 2), dtype=complex)
+    for k, y in enumerate(y3):
+        for col in range(2):
+            v_ac = np.zeros(2)
+            v_ac[col] = 1.0
+            a = np.zeros((4, 4), dtype=complex)
+            b = np.zeros(4, dtype=complex)
+            rows = [ac[0], ac[1], dc]
+            for n, row in enumerate(rows):   # i_row - Y[row, dc] v_dc = Y[row, ac] v_ac
+                a[n, n] = 1.0
+                a[n, 3] = -y[row, dc]
+                b[n] = y[row, ac[0]] * v_ac[0] + y[row, ac[1]] * v_ac[1]
+            if r_ohm is None:
+                a[3, 2] = 1.0
+            else:
+                a[3, 3], a[3, 2] = 1.0, r_ohm
+            out[k, :, col] = np.linalg.solve(a, b)[:2]
+    return out
+
+
+@pytest.mark.parametrize("order", ["dc first", "dc last"])
+def test_ztool_acdc_scan_reads_as_its_ac_port_with_the_dc_side_terminated(tmp_path, order):
+    """A 3x3 AC/DC admittance in Z-tool's layout (an MMC's ``1DC-1_dc`` and ``MMC1-1_d``,
+    ``_q``; our own random rational entries, q lagging): read with ``dc_terminal`` fixed,
+    open or 2.5 ohm it is the AC port's 2x2 obtained by solving the port equations with that
+    termination (written as a one-port Z-tool file and read by the tested one-port reader):
+    to 1e-12. Without ``dc_terminal`` it is refused in one line; on a one-port file the
+    option is refused."""
+    rng = np.random.default_rng(4)
+    f = np.arange(1.0, 61.0, 1.0)
+    s = 2j * np.pi * f
+    poles = -rng.uniform(5, 50, 3) + 1j * rng.uniform(-200, 200, 3)
+    res = rng.normal(size=(3, 3, 3)) + 1j * rng.normal(size=(3, 3, 3))
+    y3 = np.eye(3)[None] * 0.1 + sum(res[m][None] / (s[:, None, None] - poles[m])
+                                     for m in range(3))
+    names = ["1DC-1_dc", "MMC1-1_d", "MMC1-1_q"]
+    ac, dc = (1, 2), 0
+    if order == "dc last":
+        perm = [1, 2, 0]
+        y3 = y3[:, perm][:, :, perm]
+        names = [names[i] for i in perm]
+        ac, dc = (0, 1), 2
+    path = _write_acdc(tmp_path / "acdc.txt", names, f, y3)
+    for term, r_ohm in (("fixed", 0.0), ("open", None), ("2.5", 2.5)):
+        ref_lag = _terminated_by_solving(y3, ac, dc, r_ohm)
+        one = tmp_path / f"ref-{term}.txt"
+        np.savetxt(one, np.c_[f.astype(complex), ref_lag.reshape(-1, 4)], delimiter="\t",
+                   header="f\tMMC1-1_d\tMMC1-1_q", comments="")
+        want = read_scan_file(one, ScanOptions(f1_hz=50.0))
+        got = read_scan_file(path, ScanOptions(f1_hz=50.0, dc_terminal=term))
+        assert np.array_equal(got.freq_hz, want.freq_hz)
+        err = np.max(np.abs(got.matrix - want.matrix)) / np.max(np.abs(want.matrix))
+        assert err <= 1e-12, (term, err)
+        assert got.meta["dc_block"] == "1DC-1" and got.meta["scan_block"] == "MMC1-1"
+    with pytest.raises(InputError, match=re.escape("give --dc-terminal fixed|open|OHM")) as exc:
+        read_scan_file(path, ScanOptions(f1_hz=50.0))
+    assert "\n" not in str(exc.value)
+    with pytest.raises(InputError, match="is not fixed, open or a resistance"):
+        read_scan_file(path, ScanOptions(f1_hz=50.0, dc_terminal="-1"))
+    with pytest.raises(InputError, match="--dc-terminal is for a Z-tool 3\u00d73 AC/DC scan"):
+        read_scan_file(tmp_path / "ref-fixed.txt", ScanOptions(f1_hz=50.0, dc_terminal="open"))
+
+
+def test_cli_convert_takes_an_acdc_scan_with_its_dc_terminal(tmp_path):
+    """``apsam convert IN OUT --dc-terminal fixed``; without it one line, exit 2."""
+    rng = np.random.default_rng(6)
+    f = np.arange(1.0, 41.0, 1.0)
+    y3 = np.eye(3)[None] * (0.2 + 0.01j * f[:, None, None]) + 0.01 * rng.normal(size=(1, 3, 3))
+    path = _write_acdc(tmp_path / "acdc.txt", ["1DC-1_dc", "MMC1-1_d", "MMC1-1_q"], f, y3)
+    assert main(["convert", str(path), str(tmp_path / "y.csv"), "--f1", "50",
+                 "--dc-terminal", "fixed"]) == 0
+    assert main(["convert", str(path), str(tmp_path / "z.csv"), "--f1", "50"]) == 2

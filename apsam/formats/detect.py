@@ -90,6 +90,9 @@ class ScanOptions:
     f1_fallback_hz : float or None
         Fundamental frequency (Hz) used when neither ``f1_hz`` nor the file gives one (for a
         grid file: the device data's).
+    dc_terminal : str or None
+        A Z-tool 3x3 AC/DC scan's DC side: ``"fixed"`` (an ideal DC voltage), ``"open"`` or a
+        resistance in ohm (:func:`apsam.formats.ztool.terminated_ac`).
     """
 
     format: str | None = None
@@ -106,6 +109,7 @@ class ScanOptions:
     f1_fallback_hz: float | None = None
     sheet: str | None = None
     role: str | None = None
+    dc_terminal: str | None = None
 
     def __post_init__(self):
         for name, allowed in (("format", FORMATS), ("frame", frames.FRAMES), ("kind", KINDS),
@@ -203,6 +207,9 @@ def read_scan_file(path, options: ScanOptions | None = None) -> FrequencyRespons
     if not path.exists():
         raise InputError(f"{where}: no such file")
     fmt = o.format or ("columns" if o.columns else detect_format(path, o.sheet))
+    if o.dc_terminal is not None and fmt != "ztool":
+        raise InputError(f"{path}: --dc-terminal is for a Z-tool 3\u00d73 AC/DC scan, not a "
+                         f"{fmt} file")
     if fmt == "columns" and not o.columns:
         raise InputError("--format columns needs --columns freq=COL,11=A:B,...")
     if fmt == "apsam" and (is_workbook(path) or o.sheet is not None):
@@ -266,7 +273,7 @@ def _read_raw(path: Path, fmt: str, o: ScanOptions) -> RawScan:
     where = str(path)
     if fmt == "ztool":
         _no_polar_options(o, where)
-        raw = read_ztool(path, o.sheet)
+        raw = read_ztool(path, o.sheet, dc_terminal=o.dc_terminal)
         # a scan's frame is Z-tool's convention (another tool's file in this layout may say
         # otherwise with --frame); its dq_leading conversion names its frame in the header
         raw.frame = (_reconcile(o.frame, raw.frame, "frame", where)

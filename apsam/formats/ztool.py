@@ -10,7 +10,10 @@ conversions, whose frequency column differs between them, ``f theta2P ...``) and
 several ports are refused, each with a line that says what the file is. A scan of several AC
 ports (a network's, e.g. Z-tool's 4x4 two-port line admittance) is read by
 :func:`read_ztool_multiport` for :mod:`apsam.network.files` (``apsam assess-network
---network-scan``); a DC terminal (Z-tool's 3x3 AC/DC files) is not.
+--network-scan``). A 3x3 AC/DC scan (one AC port and one DC signal, ``f 1DC-1_dc MMC1-1_d
+MMC1-1_q``: a converter seen from both its sides) is read as its AC port's 2x2 with the DC
+side terminated as the user says (``dc_terminal``, :func:`terminated_ac`): without that it
+is refused, in one line.
 """
 
 from __future__ import annotations
@@ -82,11 +85,67 @@ def _refuse_multiport(where: str, signals: list[str]) -> None:
                      "is read by apsam assess-network --network-scan)")
 
 
-def read_ztool(path, sheet: str | None = None) -> RawScan:
+#: The DC terminations :func:`terminated_ac` knows besides a resistance.
+DC_TERMINALS = ("fixed", "open")
+
+
+def parse_dc_terminal(text: str | None, where: str = "--dc-terminal"):
+    """``"fixed"``, ``"open"`` or a resistance (ohm, a finite number >= 0); InputError else."""
+    if text is None or text in DC_TERMINALS:
+        return text
+    try:
+        r = float(text)
+    except ValueError:
+        r = float("nan")
+    if not (np.isfinite(r) and r >= 0):
+        raise InputError(f"{where}: {text!r} is not fixed, open or a resistance in ohm (>= 0)")
+    return r
+
+
+def terminated_ac(y3: np.ndarray, ac: tuple[int, int], dc: int, dc_terminal) -> np.ndarray:
+    """The AC port's 2x2 admittance of a 3x3 AC/DC admittance with its DC side terminated.
+
+    ``y3`` (n, 3, 3): currents into the converter at ``[.., ac d, ac q, dc, ..]`` (indices
+    ``ac``, ``dc``) for the voltages there. The DC side connected to a DC network of
+    impedance ``Z`` (current into it ``-i_dc``, so ``v_dc = -Z i_dc``):
+    ``Y_ac = Y_aa - Y_ad Z (1 + Y_dd Z)^-1 Y_da``; ``"fixed"`` is ``Z = 0`` (an ideal DC voltage:
+    ``Y_aa``), ``"open"`` ``Z -> inf`` (``Y_aa - Y_ad Y_dd^-1 Y_da``), a number a resistance
+    in ohm, the same at every frequency.
+    """
+    a = list(ac)
+    y_aa = y3[:, a][:, :, a]
+    if dc_terminal == "fixed":
+        return y_aa.copy()
+    y_ad = y3[:, a, dc]
+    y_da = y3[:, dc, a]
+    y_dd = y3[:, dc, dc]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gain = 1.0 / y_dd if dc_terminal == "open" else \
+            float(dc_terminal) / (1.0 + y_dd * float(dc_terminal))
+    return y_aa - gain[:, None, None] * y_ad[:, :, None] * y_da[:, None, :]
+
+
+def _acdc_layout(signals: list[str]):
+    """``(ac block, dc block, (i_d, i_q), i_dc)`` when the signals are one AC port and one
+    DC signal (Z-tool's 3x3 AC/DC scan), else None."""
+    ports = _ports(signals)
+    if ports is None or len(signals) != 3:
+        return None
+    ac = [(p, axes) for p, axes in ports if axes == ["d", "q"]]
+    dc = [(p, axes) for p, axes in ports if axes == ["dc"]]
+    if len(ac) != 1 or len(dc) != 1:
+        return None
+    low = [x.lower() for x in signals]
+    d = low.index(f"{ac[0][0].lower()}_d")
+    return ac[0][0], dc[0][0], (d, d + 1), low.index(f"{dc[0][0].lower()}_dc")
+
+
+def read_ztool(path, sheet: str | None = None, *, dc_terminal=None) -> RawScan:
     """Read a Z-tool scan (the ``ztool`` format of :mod:`apsam.formats.detect`): a one-port AC
     scan (dq-lag frame) or Z-tool's q-leading conversion (dq frame); admittance, current into
-    the subsystem. Multi-port scans and Z-tool's other conversions are refused (module
-    docstring)."""
+    the subsystem. A 3x3 AC/DC scan with ``dc_terminal`` (``"fixed"``, ``"open"`` or ohm) is
+    its AC port with the DC side so terminated (:func:`terminated_ac`). Multi-port scans and
+    Z-tool's other conversions are refused (module docstring)."""
     where, _comments, lines = _source_lines(Path(path), sheet)
     if len(lines) < 2:
         raise InputError(f"{where}: {'no data rows' if lines else 'no header line'}")
@@ -99,8 +158,16 @@ def read_ztool(path, sheet: str | None = None) -> RawScan:
     if key in _CONVERSIONS:
         raise InputError(f"{where}: {_CONVERSIONS[key]}: read the scan it was made from "
                          "(the file whose header is 'f <block>_d <block>_q')")
+    dc_terminal = parse_dc_terminal(dc_terminal)
+    acdc = _acdc_layout(signals)
     if key == ("dd", "dq", "qd", "qq"):
         frame, block = "dq", None
+    elif acdc is not None:
+        if dc_terminal is None:
+            raise InputError(f"{where}: a 3\u00d73 AC/DC admittance (AC port {acdc[0]}, DC "
+                             f"{acdc[1]}): give --dc-terminal fixed|open|OHM, what its DC side "
+                             "is connected to (its AC port's 2\u00d72 depends on it)")
+        frame, block = "dq-lag", acdc[0]
     else:
         ports = _ports(signals)
         if ports is None and not _is_dcdq_entries(key):
@@ -109,7 +176,10 @@ def read_ztool(path, sheet: str | None = None) -> RawScan:
         if ports is None or len(ports) != 1 or ports[0][1] != ["d", "q"]:
             _refuse_multiport(where, signals)
         frame, block = "dq-lag", ports[0][0]
-    values = _complex_rows(rows, where)
+    if dc_terminal is not None and acdc is None:
+        raise InputError(f"{where}: --dc-terminal is for a Z-tool 3\u00d73 AC/DC scan; this "
+                         "one has no DC signal")
+    values = _complex_rows(rows, where, ["f", *signals] if acdc else None)
     f = values[:, 0]
     bad = np.flatnonzero(f.imag != 0)
     lines_no = [n for n, _ in rows]
@@ -119,18 +189,29 @@ def read_ztool(path, sheet: str | None = None) -> RawScan:
     freq = f.real.copy()
     _check_increasing(freq, lines_no, where, "f")
     meta = {"scan_block": block} if block else {"ztool_conversion": "dq_leading"}
-    return RawScan(freq, values[:, 1:].reshape(-1, 2, 2), where, frame=frame,
-                   kind="admittance", meta=meta)
+    if acdc is not None:
+        y = terminated_ac(values[:, 1:].reshape(-1, 3, 3), acdc[2], acdc[3], dc_terminal)
+        meta.update(dc_block=acdc[1], dc_terminal=dc_terminal if isinstance(dc_terminal, str)
+                    else f"{dc_terminal:g} ohm")
+    else:
+        y = values[:, 1:].reshape(-1, 2, 2)
+    return RawScan(freq, y, where, frame=frame, kind="admittance", meta=meta)
 
 
-def _complex_rows(rows, where: str) -> np.ndarray:
-    """The rows' five complex cells (f, dd, dq, qd, qq), each finite; one line per problem."""
-    cols = ("f", "dd", "dq", "qd", "qq")
-    values = np.empty((len(rows), 5), dtype=complex)
+def _complex_rows(rows, where: str, signals: list[str] | None = None) -> np.ndarray:
+    """The rows' complex cells, each finite; one line per problem: five (f, dd, dq, qd, qq)
+    for a one-port scan, ``1 + 9`` for a 3x3 one (``signals``: the header's names)."""
+    if signals is None:
+        cols = ["f", "dd", "dq", "qd", "qq"]
+        what = "a one-port scan has 5 (f, dd, dq, qd, qq)"
+    else:
+        cols = ["f"] + [f"{a},{b}" for a in signals[1:] for b in signals[1:]]
+        what = "a 3\u00d73 AC/DC scan has 10 (f and the 9 entries, row-major)"
+    values = np.empty((len(rows), len(cols)), dtype=complex)
     for r, (lineno, cells) in enumerate(rows):
-        if len(cells) != 5:
-            raise InputError(f"{where}, row {lineno}: {len(cells)} cells, a Z-tool row of a "
-                             "one-port scan has 5 (f, dd, dq, qd, qq)")
+        if len(cells) != len(cols):
+            raise InputError(f"{where}, row {lineno}: {len(cells)} cells, a Z-tool row of "
+                             f"{what}")
         for c, cell in enumerate(cells):
             values[r, c] = _cell_value(cell, f"{where}, row {lineno}, column {cols[c]}")
     return values
@@ -143,7 +224,8 @@ def read_ztool_multiport(path) -> tuple[np.ndarray, np.ndarray, list[str], str]:
     with q lagging at every port, at the dq frequency ``f`` (Hz). The multi-port path of
     :func:`apsam.network.files.read_multiport` (the 2x2 scans of :func:`read_ztool` are a
     device's; these, e.g. Z-tool's 4x4 two-port line admittances, a network's). A DC
-    terminal (Z-tool's 3x3 AC/DC files) is refused: the MSD of a DC port is not defined here.
+    terminal is refused here (the MSD of a DC port is not defined): a 3x3 AC/DC scan is a
+    device's, read by :func:`read_ztool` with its ``dc_terminal``.
 
     Raises
     ------
@@ -159,9 +241,11 @@ def read_ztool_multiport(path) -> tuple[np.ndarray, np.ndarray, list[str], str]:
     ports = _ports(names[1:])
     if ports is None or any(axes != ["d", "q"] for _, axes in ports):
         kind = "with a DC terminal" if ports is not None else "not <block>_d, <block>_q"
+        hint = ("; a 3\u00d73 AC/DC scan is a device: apsam convert it with --dc-terminal"
+                if _acdc_layout(names[1:]) is not None else "")
         raise InputError(f"{where}, row {hline}: a Z-tool multi-port scan names <block>_d, "
                          f"<block>_q per AC port (this one is {kind}: "
-                         f"{', '.join(names[1:5])}{', ...' if len(names) > 5 else ''})")
+                         f"{', '.join(names[1:5])}{', ...' if len(names) > 5 else ''}){hint}")
     n = 2 * len(ports)
     values = np.empty((len(rows), 1 + n * n), dtype=complex)
     for r, (lineno, cells) in enumerate(rows):

@@ -61,6 +61,10 @@ _OPTIONS = (
     ("sheet", None, "NAME|INDEX", str,
      "the sheet of a workbook (.xlsx, .xls, .ods): its name or its index counted from 1; "
      "needed when the workbook has more than one (default: its only sheet)"),
+    ("dc-terminal", None, "fixed|open|OHM", str,
+     "a Z-tool 3x3 AC/DC scan: what its DC side is connected to for the AC port's 2x2, an "
+     "ideal DC voltage (fixed), nothing (open) or a resistance in ohm (no default: needed "
+     "for such a file)"),
 )
 
 
