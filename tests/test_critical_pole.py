@@ -372,3 +372,56 @@ def test_a_zero_and_its_exact_mirror_go_to_the_one_above_f1():
     # a |D| smaller by more than the tie still decides
     roots = [root(z_low, 0.5), root(z_high, 0.6)]
     assert select_root(roots).zero == z_low
+
+
+def _sk_reference(x, values, num_degree, den_degree, iterations=8):
+    """The Sanathanan-Koerner fit written here in plain NumPy (Levy's first step, then
+    weights ``1/|q_prev|``; one least squares per iteration for all unknowns at once, not the
+    kernel's separable projection): ``(num (n+1, ne), den (m,))``."""
+    k, ne = values.shape
+    n1, m = num_degree + 1, den_degree
+    pn = x[:, None] ** np.arange(n1)[None, :]
+    pm = x[:, None] ** np.arange(1, m + 1)[None, :]
+    w = np.ones(k)
+    for _ in range(iterations):
+        mat = np.zeros((k * ne, n1 * ne + m), dtype=complex)
+        rhs = np.zeros(k * ne, dtype=complex)
+        for e in range(ne):
+            rows = slice(e * k, (e + 1) * k)
+            mat[rows, e * n1:(e + 1) * n1] = pn * w[:, None]
+            mat[rows, n1 * ne:] = -(values[:, e] * w)[:, None] * pm
+            rhs[rows] = values[:, e] * w
+        scale = np.linalg.norm(mat, axis=0)
+        scale[scale == 0] = 1.0
+        sol = np.linalg.lstsq(mat / scale, rhs, rcond=None)[0] / scale
+        den = sol[n1 * ne:]
+        num = sol[:n1 * ne].reshape(ne, n1).T
+        w = 1.0 / np.maximum(np.abs(1.0 + pm @ den), 1e-12)
+    return num, den
+
+
+def test_compiled_rational_fit_is_the_least_squares_iteration():
+    """The compiled fit (:func:`apsam.critical_pole.local_fit.rational_fit`) against the
+    iteration written in NumPy here (one least squares for all unknowns: another algebra):
+    the fitted functions agree on and off the window to 1e-9 relative (the two least-squares
+    routes round differently; the windows' conditioning reaches 1e5), on 900 windows of rational
+    data, exact and at 0.1 % and 1 % noise, for the degrees the search uses."""
+    from apsam.critical_pole.local_fit import rational_fit
+
+    rng = np.random.default_rng(7)
+    x = 1j * np.linspace(-1.0, 1.0, 8)
+    at = 0.3 + 1j * np.linspace(-1.5, 1.5, 31)
+    worst = 0.0
+    for trial in range(300):
+        poles = rng.normal(size=3) * 0.3 + 1j * rng.normal(size=3)
+        vals = np.stack([sum(rng.normal() / (x - p) for p in poles) + rng.normal()
+                         for _ in range(4)], axis=1)
+        vals = vals * (1 + (0.0, 1e-3, 1e-2)[trial % 3] * rng.normal(size=vals.shape))
+        for nd, md in ((4, 3), (3, 2), (4, 0)):
+            fit = rational_fit(x, vals, nd, md)
+            num, den = _sk_reference(x, vals, nd, md)
+            ref = (at[:, None] ** np.arange(nd + 1)[None, :]) @ num / (
+                1.0 + (at[:, None] ** np.arange(1, md + 1)[None, :]) @ den)[:, None]
+            worst = max(worst, float(np.max(np.abs(fit(at) - ref)) / np.max(np.abs(ref))))
+    print(f"largest relative difference {worst:.1e}")
+    assert worst <= 1e-9, worst

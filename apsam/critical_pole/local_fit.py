@@ -48,7 +48,11 @@ def rational_fit(x: np.ndarray, values: np.ndarray, num_degree: int, den_degree:
     |q_prev(x_k)|^2`` (Levy's first step has ``q_prev = 1``), which converges to the
     rational least-squares fit when the data are close to rational. A shared denominator
     holds the device's poles near the window (lightly damped modes, where a polynomial
-    fails) once for all four entries.
+    fails) once for all four entries. The numerators' unknowns appear in one block per
+    entry with the same weighted basis, so they are projected out exactly (separable least
+    squares): first the shared denominator from the projected equations (columns
+    equilibrated: the powers of x differ in scale), then each numerator. Compiled
+    (:func:`.sk_kernel.sk_fit`: the search fits hundreds of windows per noisy scan).
 
     Parameters
     ----------
@@ -61,32 +65,13 @@ def rational_fit(x: np.ndarray, values: np.ndarray, num_degree: int, den_degree:
     iterations : int
         Sanathanan-Koerner iterations.
     """
-    k, ne = values.shape
-    n1, m = num_degree + 1, den_degree
-    powers_n = x[:, None] ** np.arange(n1)[None, :]
-    powers_m = x[:, None] ** np.arange(1, m + 1)[None, :]
-    weight = np.ones(k)
-    den = np.zeros(m, dtype=complex)
-    for _ in range(iterations):
-        # The unknowns of the numerators appear in one block per entry with the same
-        # (weighted) basis, so they are projected out exactly (separable least squares):
-        # first the shared denominator from the projected equations, then each numerator.
-        basis_q, basis_r = np.linalg.qr(powers_n * weight[:, None])
-        wv = values * weight[:, None]
+    from .sk_kernel import sk_fit  # numba: loaded with the first fit, not with apsam
 
-        def project(a, q=basis_q):
-            return a - q @ (q.conj().T @ a)
-
-        if m:
-            mat = np.concatenate([project(-wv[:, e:e + 1] * powers_m) for e in range(ne)])
-            rhs = project(wv).T.reshape(-1)
-            # equilibrate the columns (powers of x differ in scale)
-            scale = np.linalg.norm(mat, axis=0)
-            scale[scale == 0] = 1.0
-            den = np.linalg.lstsq(mat / scale, rhs, rcond=None)[0] / scale
-        q_val = 1.0 + powers_m @ den
-        num = np.linalg.solve(basis_r, basis_q.conj().T @ (wv * q_val[:, None]))
-        weight = 1.0 / np.maximum(np.abs(q_val), 1e-12)
+    x = np.ascontiguousarray(x, dtype=complex)
+    values = np.ascontiguousarray(values, dtype=complex)
+    num = np.empty((num_degree + 1, values.shape[1]), dtype=complex)
+    den = np.empty(den_degree, dtype=complex)
+    sk_fit(x, values, num_degree + 1, den_degree, int(iterations), num, den)
     return RationalFit(num, den)
 
 

@@ -39,7 +39,7 @@ from apsam.app import models
 from apsam.errors import InputError
 from apsam.grid import MeasuredGrid, SeriesRLC
 
-from .common import jsonable, scenario_list
+from .common import jsonable, note_first_compile, scenario_list
 from .scan_input import add_scan_input_arguments, read_scan
 
 #: The word that selects the bundled example data set.
@@ -337,6 +337,7 @@ def run(args) -> int:
     _check_plot_targets(args)
     device, is_example, notes = _read_device(args)
     grid, grid_text = _build_grid(args, device, is_example)
+    note_first_compile("assess", "fit", ["fit"])
     if args.scenario is not None:  # ratings of the scenario's operating point
         try:
             notes.extend(importlib.import_module("emt.devices.dfig.ratings").scenario_warnings(

@@ -195,6 +195,10 @@ KERNELS = {
     "vsc2l": ("emt.devices.vsc2l.kernel",
               {"grid": ("run_grid", 24), "device": ("run_terminal", 18)}, "two-level VSC"),
     "toy": ("emt.devices.toy.model", {"device": ("toy_kernel", 2)}, "toy device"),
+    # not a device's: the critical pole's local fit (apsam.critical_pole.sk_kernel), compiled
+    # by the first assessment on a machine (16 s of CPU, `apsam assess example` with a fresh
+    # cache: 17.7 s against 1.7 s cached)
+    "fit": ("apsam.critical_pole.sk_kernel", {"fit": ("sk_fit", 16)}, "critical-pole fit"),
 }
 
 

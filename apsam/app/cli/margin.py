@@ -45,7 +45,7 @@ from apsam.app import models
 from apsam.errors import InputError
 from apsam.grid import SeriesRLC
 
-from .common import jsonable, parse_range, scenario_list
+from .common import jsonable, note_first_compile, parse_range, scenario_list
 
 FORMS = ("admittance", "impedance")
 
@@ -411,6 +411,7 @@ def run(args) -> int:
                              "--force)")
     base, extra = _build(args, name)
     device, data_text, notes = _device(args, args.scenario)
+    note_first_compile("margin", "fit", ["fit"])
     f1 = device.f1_hz
     helper = extra if hasattr(extra, "field") else None
     scenario = None if helper is not None else extra
