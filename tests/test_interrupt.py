@@ -358,6 +358,37 @@ def test_ctrl_c_in_another_thread_while_the_pool_forks_leaves_no_worker():
     assert out.stdout.split() == ["True", "-"], out.stdout
 
 
+#: A Ctrl-C that comes while a C callback runs (Python cannot raise it there: ctypes ignores
+#: it), and the work it interrupted then failing, through the console script's entry.
+_CTRL_C_IN_A_C_CALLBACK = """
+import ctypes, os, signal
+from apsam.app.cli import dispatch
+
+def fake_main(argv=None):
+    def callback():
+        os.kill(os.getpid(), signal.SIGINT)
+        return sum(range(100))  # Python code: the handler runs here, inside the callback
+    ctypes.CFUNCTYPE(ctypes.c_long)(callback)()
+    raise RuntimeError("the interrupted work, left broken")
+
+dispatch.main = fake_main
+signal.signal(signal.SIGINT, signal.default_int_handler)
+dispatch.entry()
+"""
+
+
+def test_ctrl_c_inside_a_c_callback_is_reported_as_the_interrupt():
+    """CI, 1 interrupt of ``apsam sweep`` in 20: the Ctrl-C came while llvmlite's object-cache
+    callback ran (numba compiling its runtime at start-up); ctypes printed it as an ignored
+    exception's traceback and the interrupted work's failure printed another. Now: status
+    130, "interrupted", no traceback."""
+    out = subprocess.run([sys.executable, "-c", _CTRL_C_IN_A_C_CALLBACK], capture_output=True,
+                         text=True, timeout=120, preexec_fn=_ctrl_c_as_in_a_shell)
+    assert out.returncode == 130, out.stderr[-2000:]
+    assert "Traceback" not in out.stderr and "Exception ignored" not in out.stderr, out.stderr
+    assert out.stderr.strip().splitlines()[-1] == "apsam: interrupted", out.stderr
+
+
 def test_workers_die_with_their_parent(tmp_path):
     """A parent that dies without killing its pool (here os._exit) takes its workers with it
     (Linux: the parent-death signal)."""

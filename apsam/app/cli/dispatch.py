@@ -189,16 +189,32 @@ def _stopped_too_slowly() -> None:
         os._exit(130)
 
 
+#: Set by the first Ctrl-C: from then on a failure is the interrupt's, not the command's.
+_INTERRUPTED = False
+
+
 def _first_interrupt(signum, frame) -> None:
     """The first Ctrl-C: KeyboardInterrupt (the command stops cleanly, within
     :data:`STOP_WITHIN_S`, else it is ended then); the next ends at once."""
     import threading
 
+    global _INTERRUPTED
+    _INTERRUPTED = True
     signal.signal(signal.SIGINT, _end_now)
     watchdog = threading.Timer(STOP_WITHIN_S, _stopped_too_slowly)
     watchdog.daemon = True
     watchdog.start()
     raise KeyboardInterrupt
+
+
+def _quiet_unraisable(unraisable) -> None:
+    """``sys.unraisablehook`` of the console script: a KeyboardInterrupt Python cannot raise
+    (it came inside a C callback: seen, llvmlite's object-cache callback while numba compiled
+    its runtime at start-up, CI, 1 interrupt in 20) is not printed as an ignored traceback;
+    the command still stops (:func:`_stopped_too_slowly`). Anything else as by default."""
+    if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def entry() -> None:
@@ -212,6 +228,7 @@ def entry() -> None:
     into a reader that stops early (``| head``) ends quietly."""
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _first_interrupt)
+    sys.unraisablehook = _quiet_unraisable
     try:
         code = main()
         sys.stdout.flush()
@@ -221,6 +238,15 @@ def entry() -> None:
         code = 0
     except KeyboardInterrupt:  # after main returned (flushing, closing the pool)
         _kill_workers()
+        code = 130
+    except Exception:
+        if not _INTERRUPTED:
+            raise
+        # after a Ctrl-C that was swallowed where it came (a C callback) and left the
+        # interrupted work failing: the interrupt's consequence, reported as the interrupt
+        _kill_workers()
+        _flush_quietly()
+        os.write(2, b"apsam: interrupted\n")
         code = 130
     if code == 130:
         # interrupted: end without the exit handlers, which join threads and processes
