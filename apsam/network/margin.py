@@ -202,9 +202,12 @@ def _boundaries(devices, fam, p, runs, fits, noise_rel, use_uncertainty, notes):
         a, b = runs[i], runs[j]
         if a.rhp_zeros == b.rhp_zeros:
             continue
-        if j != i + 1:
-            continue  # unresolved values between: not placed (noted by the caller)
         lo, hi = float(p[i]), float(p[j])
+        if j != i + 1:
+            notes.append(f"the count changes from {a.rhp_zeros} at {fam.name} = {lo:g} to "
+                         f"{b.rhp_zeros} at {hi:g} across unresolved values: no boundary "
+                         "placed there")
+            continue
         if fam.integer:
             out.append(Boundary(hi, 0.5, a.rhp_zeros, b.rhp_zeros, method="count"))
             continue
@@ -214,6 +217,10 @@ def _boundaries(devices, fam, p, runs, fits, noise_rel, use_uncertainty, notes):
 
         s_lo, s_hi = sigma(lo), sigma(hi)
         if not (np.isfinite(s_lo) and np.isfinite(s_hi) and s_lo * s_hi < 0):
+            # the count changes but the rightmost zero does not cross between the two: the
+            # bracket is the boundary's (its half-width the uncertainty)
+            notes.append(f"the boundary in [{lo:g}, {hi:g}] is the count's bracket: the "
+                         "model's rightmost zero does not cross the axis between them")
             out.append(Boundary(0.5 * (lo + hi), 0.5 * (hi - lo), a.rhp_zeros, b.rhp_zeros,
                                 method="count"))
             continue
