@@ -43,6 +43,21 @@ def grows(slopes: tuple[float, float]) -> bool:
     return bool(np.isfinite(lo) and np.isfinite(hi) and max(lo, hi) > GROWTH_SLOPE)
 
 
+def per_point_inputs(y_msd: np.ndarray, uncertainty: np.ndarray | None, noise_rel: float):
+    """``(weight, rho, level)`` for a device fit: without per-point errors no weights, no
+    per-sample level and the level ``max(noise_rel, RESIDUAL_FLOOR)``; with them
+    (``uncertainty`` (n, 2, 2)) the weights :func:`apsam.noise.fit_weights`, each sample's
+    level ``rho`` (:func:`apsam.response.sample_level`) and the level per sample, floored.
+    What the single port's model route and the network's device fits both take."""
+    if uncertainty is None:
+        return None, None, max(noise_rel, RESIDUAL_FLOOR)
+    from ..noise import fit_weights
+    from ..response import sample_level
+
+    rho = sample_level(y_msd, uncertainty)
+    return fit_weights(y_msd, uncertainty, noise_rel), rho, np.maximum(rho, RESIDUAL_FLOOR)
+
+
 def device_fit(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, noise_rel: float,
                weight: np.ndarray | None = None):
     """The device fit (:func:`apsam.model.order.fit_device`), proper or with the ``s E``

@@ -19,11 +19,10 @@ import numpy as np
 
 from ..determinant import d_noise_std, return_difference_det
 from ..msd import msd_to_dq
-from ..noise import d_noise_per_point, fit_weights, uncertainty_at
-from ..response import sample_level
+from ..noise import d_noise_per_point, uncertainty_at
 from .covariance import FitCovariance
-from .improper import device_fit
-from .order import RESIDUAL_FLOOR, SETTLE_ITERATIONS, WHITE_NOISE_MIN
+from .improper import device_fit, per_point_inputs
+from .order import SETTLE_ITERATIONS, WHITE_NOISE_MIN
 from .realisation import (
     FAR_FACTOR,
     constant_term,
@@ -332,17 +331,11 @@ def model_route(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float, grid,
     ModelRoute
     """
     f = np.asarray(freq_hz, dtype=float)
-    weight = rho = None
-    if uncertainty is not None:
-        weight = fit_weights(y_msd, uncertainty, noise_rel)
-        rho = sample_level(y_msd, uncertainty)
+    weight, rho, level = per_point_inputs(y_msd, uncertainty, noise_rel)
     (best, companion, converged), improper, choice = device_fit(f, y_msd, f1_hz, noise_rel,
                                                                 weight=weight)
     s_dq = 1j * TWO_PI * (f - f1_hz)
     h_dq = msd_to_dq(np.asarray(y_msd, dtype=complex))
-    level = max(noise_rel, RESIDUAL_FLOOR)
-    if rho is not None:
-        level = np.maximum(rho, RESIDUAL_FLOOR)
     negligible = negligible_direction(s_dq, h_dq, level)
     constant = constant_term(s_dq, h_dq, level)
     dev = msd_model(best, f1_hz, negligible, constant)

@@ -14,13 +14,10 @@ import dataclasses
 
 import numpy as np
 
-from ..model.improper import device_fit
-from ..model.order import RESIDUAL_FLOOR
+from ..model.improper import device_fit, per_point_inputs
 from ..model.realisation import constant_term, msd_model, negligible_direction
 from ..model.vector_fit import StateSpace
 from ..msd import msd_to_dq
-from ..noise import fit_weights
-from ..response import sample_level
 
 TWO_PI = 2.0 * np.pi
 
@@ -73,15 +70,11 @@ def fit_device_model(freq_hz: np.ndarray, y_msd: np.ndarray, f1_hz: float,
         (:func:`apsam.model.route.model_route`).
     """
     f = np.asarray(freq_hz, dtype=float)
-    weight = rho = None
-    if uncertainty is not None:
-        weight = fit_weights(y_msd, uncertainty, noise_rel)
-        rho = sample_level(y_msd, uncertainty)
+    weight, _, level = per_point_inputs(y_msd, uncertainty, noise_rel)
     (best, companion, converged), improper, _ = device_fit(f, y_msd, f1_hz, noise_rel,
                                                            weight=weight)
     s_dq = 1j * TWO_PI * (f - f1_hz)
     h_dq = msd_to_dq(np.asarray(y_msd, dtype=complex))
-    level = max(noise_rel, RESIDUAL_FLOOR) if rho is None else np.maximum(rho, RESIDUAL_FLOOR)
     negligible = negligible_direction(s_dq, h_dq, level)
     constant = constant_term(s_dq, h_dq, level)
     dev = msd_model(best, f1_hz, negligible, constant)

@@ -29,7 +29,8 @@ import dataclasses
 
 import numpy as np
 
-from ..model.route import RESIDUAL_FLOOR, ModelRoute, ModelZero
+from ..model.order import RESIDUAL_FLOOR
+from ..model.route import ModelRoute, ModelZero
 
 TWO_PI = 2.0 * np.pi
 

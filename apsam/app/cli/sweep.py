@@ -228,26 +228,22 @@ def _check_adaptive_options(args) -> None:
                          "not --plan or --freqs")
 
 
-def _amplitude(text: str):
-    """``--amplitude``: a number (pu) or ``auto``."""
-    if text == "auto":
-        return text
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is neither a number (pu) nor 'auto'") \
-            from None
+def _number_or_auto(unit: str):
+    """An argparse type: a number (in ``unit``) or the word ``auto`` (``--amplitude``,
+    ``--settle``)."""
+    def parse(text: str):
+        if text == "auto":
+            return text
+        try:
+            return float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is neither a number ({unit}) nor "
+                                             "'auto'") from None
+    return parse
 
 
-def _settle(text: str):
-    """``--settle``: a number (s) or ``auto``."""
-    if text == "auto":
-        return text
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is neither a number (s) nor 'auto'") \
-            from None
+_amplitude = _number_or_auto("pu")
+_settle = _number_or_auto("s")
 
 
 def _checks(text: str):
